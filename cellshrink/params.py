@@ -1,0 +1,313 @@
+"""Model parameters: one frozen dataclass per config section, validation, and derived layout sizes.
+
+The section and key names here are the config's (``[cell] diameter_m = 150e-6`` …), so a
+ValueError names a parameter as ``section.key``. Defaults of the common parameters follow
+docs/model.md §2; per-food values come from :mod:`cellshrink.foods`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+from . import theory
+from .foods import food_names, food_preset
+
+
+@dataclass(frozen=True)
+class CellSpec:
+    """Per-food cell properties (§2)."""
+
+    food: str = "apple"
+    diameter_m: float = 150e-6
+    wall_thickness_m: float = 126e-9
+    wall_shear_modulus_pa: float = 18e6
+    turgor_fresh_pa: float = 200e3
+
+
+@dataclass(frozen=True)
+class FluidSpec:
+    density_kg_m3: float = 1000.0
+    modulus_pa: float = 20e6
+    viscosity_pa_s: float = 0.1
+
+
+@dataclass(frozen=True)
+class WallSpec:
+    damping_n_s_m: float = 5e-6
+    permeability_m_pa_s: float = 2.5e-6
+    mass_fraction: float = 0.1
+    dashpot: str = "implicit"
+    contraction: str = "none"
+    contraction_coefficient: float = 0.0
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    r0_factor: float = 1.0
+    rc_factor: float = 1.5
+    standoff: float = 0.8
+    attraction_ratio: float = 0.1
+
+
+@dataclass(frozen=True)
+class ResolutionSpec:
+    wall_subdivisions: int = 4
+    fluid_spacing_m: float = 0.0
+    fluid_spacing_factor: float = 1.15
+    smoothing_eta: float = 1.3
+
+
+@dataclass(frozen=True)
+class NumericsSpec:
+    kernel: str = "wendland_c2"
+    cfl_acoustic: float = 0.25
+    cfl_viscous: float = 0.125
+    cfl_force: float = 0.25
+    cfl_spring: float = 0.3
+    cfl_contact: float = 0.3
+    neighbour_skin: float = 0.25
+    density_correction: str = "shepard"
+    shepard_every: int = 20
+    delta_coefficient: float = 0.1
+    negative_pressure: str = "clamp"
+    pressure_floor_pa: float = 0.0
+    escape_check_every: int = 500
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class DryingSpec:
+    mode: str = "turgor"
+    turgor_law: str = "linear"
+    start: str = "estimate"
+    transfer_acceleration: float = 4.0
+    moisture_time_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class SteadySpec:
+    window_tau: float = 1.0
+    min_window_s: float = 10e-6
+    tol_mass: float = 5e-4
+    tol_volume: float = 5e-4
+    tol_pressure: float = 5e-3
+    tol_target: float = 5e-3
+    v_rms_tol_m_s: float = 0.05
+    max_steps: int = 200_000
+    min_windows: int = 2
+
+
+CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
+    ("cell", "food"): tuple(food_names()) + ("custom",),
+    ("wall", "dashpot"): ("implicit", "explicit"),
+    ("wall", "contraction"): ("none", "linear"),
+    ("numerics", "kernel"): ("wendland_c2", "cubic_spline"),
+    ("numerics", "density_correction"): ("shepard", "delta", "none"),
+    ("numerics", "negative_pressure"): ("clamp", "none"),
+    ("drying", "mode"): ("turgor", "moisture"),
+    ("drying", "turgor_law"): ("linear",),
+    ("drying", "start"): ("estimate", "fresh"),
+}
+
+# (section, key) -> (lower bound, strict?, upper bound or None, strict?)
+BOUNDS: dict[tuple[str, str], tuple[float | None, bool, float | None, bool]] = {
+    ("cell", "diameter_m"): (0.0, True, 1e-2, False),
+    ("cell", "wall_thickness_m"): (0.0, True, None, False),
+    ("cell", "wall_shear_modulus_pa"): (0.0, True, None, False),
+    ("cell", "turgor_fresh_pa"): (0.0, True, None, False),
+    ("fluid", "density_kg_m3"): (0.0, True, None, False),
+    ("fluid", "modulus_pa"): (0.0, True, None, False),
+    ("fluid", "viscosity_pa_s"): (0.0, True, None, False),
+    ("wall", "damping_n_s_m"): (0.0, False, None, False),
+    ("wall", "permeability_m_pa_s"): (0.0, True, None, False),
+    ("wall", "mass_fraction"): (0.0, True, None, False),
+    ("wall", "contraction_coefficient"): (0.0, False, 1.0, True),
+    ("contact", "r0_factor"): (1.0, False, 3.0, False),
+    ("contact", "rc_factor"): (1.0, True, 3.0, False),
+    ("contact", "standoff"): (0.3, False, 1.0, True),
+    ("contact", "attraction_ratio"): (0.0, False, 0.2, False),
+    ("resolution", "wall_subdivisions"): (1, False, 7, False),
+    ("resolution", "fluid_spacing_m"): (0.0, False, None, False),
+    ("resolution", "fluid_spacing_factor"): (0.0, True, None, False),
+    ("resolution", "smoothing_eta"): (1.0, False, 2.5, False),
+    ("numerics", "cfl_acoustic"): (0.0, True, 1.0, False),
+    ("numerics", "cfl_viscous"): (0.0, True, 1.0, False),
+    ("numerics", "cfl_force"): (0.0, True, 1.0, False),
+    ("numerics", "cfl_spring"): (0.0, True, 1.0, False),
+    ("numerics", "cfl_contact"): (0.0, True, 1.0, False),
+    ("numerics", "neighbour_skin"): (0.0, False, 2.0, False),
+    ("numerics", "shepard_every"): (1, False, None, False),
+    ("numerics", "delta_coefficient"): (0.0, False, 1.0, False),
+    ("numerics", "escape_check_every"): (1, False, None, False),
+    ("numerics", "seed"): (0, False, None, False),
+    ("drying", "transfer_acceleration"): (0.0, True, 1000.0, False),
+    ("drying", "moisture_time_s"): (0.0, False, None, False),
+    ("steady", "window_tau"): (0.0, True, None, False),
+    ("steady", "min_window_s"): (0.0, False, None, False),
+    ("steady", "tol_mass"): (0.0, True, 1.0, False),
+    ("steady", "tol_volume"): (0.0, True, 1.0, False),
+    ("steady", "tol_pressure"): (0.0, True, 1.0, False),
+    ("steady", "tol_target"): (0.0, True, 1.0, False),
+    ("steady", "v_rms_tol_m_s"): (0.0, True, None, False),
+    ("steady", "max_steps"): (1, False, None, False),
+    ("steady", "min_windows"): (2, False, None, False),
+}
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """All parameters of one cell model. Build with :meth:`for_food`, check with :meth:`validate`."""
+
+    cell: CellSpec = field(default_factory=CellSpec)
+    fluid: FluidSpec = field(default_factory=FluidSpec)
+    wall: WallSpec = field(default_factory=WallSpec)
+    contact: ContactSpec = field(default_factory=ContactSpec)
+    resolution: ResolutionSpec = field(default_factory=ResolutionSpec)
+    numerics: NumericsSpec = field(default_factory=NumericsSpec)
+    drying: DryingSpec = field(default_factory=DryingSpec)
+    steady: SteadySpec = field(default_factory=SteadySpec)
+
+    SECTIONS = ("cell", "fluid", "wall", "contact", "resolution", "numerics", "drying", "steady")
+
+    @classmethod
+    def for_food(cls, food: str, **sections: dict) -> "ModelParams":
+        """Preset of ``food`` with per-section overrides, e.g. ``for_food('apple', resolution={...})``."""
+        cell = dict(food_preset(food), food=food)
+        cell.update(sections.pop("cell", {}))
+        p = cls(cell=CellSpec(**cell))
+        return p.replace(**sections) if sections else p
+
+    def replace(self, **sections: dict) -> "ModelParams":
+        """A copy with keys of the named sections replaced (unknown keys raise ValueError)."""
+        changes = {}
+        for name, values in sections.items():
+            if name not in self.SECTIONS:
+                raise ValueError(f"unknown section {name!r}; allowed: {', '.join(self.SECTIONS)}")
+            spec = getattr(self, name)
+            known = {f.name for f in dataclasses.fields(spec)}
+            for key in values:
+                if key not in known:
+                    raise ValueError(f"{name}.{key}: unknown key; allowed: {', '.join(sorted(known))}")
+            changes[name] = dataclasses.replace(spec, **values)
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, dict]:
+        return {name: dataclasses.asdict(getattr(self, name)) for name in self.SECTIONS}
+
+    def validate(self) -> "ModelParams":
+        """Raise ValueError naming ``section.key`` for any invalid value; return self."""
+        for name in self.SECTIONS:
+            spec = getattr(self, name)
+            for f in dataclasses.fields(spec):
+                _check_value(name, f.name, getattr(spec, f.name), f.type)
+        if self.cell.food != "custom" and self.cell.food not in food_names():
+            raise ValueError(f"cell.food: unknown food {self.cell.food!r}")
+        d = self.derived
+        if d.wall_bond_mean >= d.spacing:
+            raise ValueError(
+                f"resolution: wall spacing {d.wall_bond_mean:.3g} m reaches the fluid spacing "
+                f"{d.spacing:.3g} m; raise resolution.wall_subdivisions or the fluid spacing"
+            )
+        if d.r0 < 1.7 * d.wall_bond_max / math.sqrt(3.0):
+            raise ValueError(
+                f"contact.r0_factor: r0 = {d.r0:.3g} m is below 1.7 x longest wall bond / sqrt(3) = "
+                f"{1.7 * d.wall_bond_max / math.sqrt(3.0):.3g} m, fluid would squeeze through the wall"
+            )
+        return self
+
+    @cached_property
+    def derived(self) -> "Derived":
+        return Derived.from_params(self)
+
+
+def _check_value(section: str, key: str, value, annotation) -> None:
+    where = f"{section}.{key}"
+    kind = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", str(annotation))
+    if kind == "str":
+        if not isinstance(value, str):
+            raise ValueError(f"{where}: expected a string, got {value!r}")
+        allowed = CHOICES.get((section, key))
+        if allowed is not None and value not in allowed:
+            raise ValueError(f"{where}: {value!r} is not one of {', '.join(allowed)}")
+        return
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{where}: expected an integer, got {value!r}")
+    elif kind == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{where}: expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ValueError(f"{where}: must be finite, got {value!r}")
+    bounds = BOUNDS.get((section, key))
+    if bounds is None:
+        return
+    lo, lo_strict, hi, hi_strict = bounds
+    if lo is not None and (value <= lo if lo_strict else value < lo):
+        raise ValueError(f"{where}: must be {'>' if lo_strict else '>='} {lo:g}, got {value!r}")
+    if hi is not None and (value >= hi if hi_strict else value > hi):
+        raise ValueError(f"{where}: must be {'<' if hi_strict else '<='} {hi:g}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Derived:
+    """Sizes that follow from the parameters at the fresh layout (D0)."""
+
+    radius: float  # D0/2
+    stretch_fresh: float  # λ_fresh
+    rest_radius: float  # R_r = (D0/2)/λ_fresh
+    n_wall: int
+    wall_bond_mean: float  # at D0
+    wall_bond_max: float
+    spacing: float  # fluid spacing Δ at D0
+    h: float
+    r0: float
+    wall_mass_total: float
+    transfer_time_fresh: float  # τ at the fresh state, unaccelerated
+
+    @classmethod
+    def from_params(cls, p: ModelParams) -> "Derived":
+        from .geometry import icosphere_bond_length_stats
+
+        c = p.cell
+        radius = 0.5 * c.diameter_m
+        lam = theory.solve_stretch_at_radius(c.turgor_fresh_pa, c.wall_shear_modulus_pa, c.wall_thickness_m, radius)
+        rest = radius / lam
+        n = p.resolution.wall_subdivisions
+        _, bmax, bmean = icosphere_bond_length_stats(n)
+        spacing = p.resolution.fluid_spacing_m or p.resolution.fluid_spacing_factor * bmean * radius
+        wall_mass = p.wall.mass_fraction * p.fluid.density_kg_m3 * theory.sphere_volume(radius)
+        tau = theory.transfer_time(radius, lam, c.wall_shear_modulus_pa, c.wall_thickness_m, rest,
+                                   p.wall.permeability_m_pa_s)
+        return cls(
+            radius=radius,
+            stretch_fresh=lam,
+            rest_radius=rest,
+            n_wall=10 * 4**n + 2,
+            wall_bond_mean=bmean * radius,
+            wall_bond_max=bmax * radius,
+            spacing=spacing,
+            h=p.resolution.smoothing_eta * spacing,
+            r0=p.contact.r0_factor * spacing,
+            wall_mass_total=wall_mass,
+            transfer_time_fresh=tau,
+        )
+
+
+def fresh_stretch(p: ModelParams) -> float:
+    """λ_fresh of the wall law for these parameters (§5 table)."""
+    return p.derived.stretch_fresh
+
+
+def turgor_target(p: ModelParams, nominal: float) -> float:
+    """P_n of the state with nominal moisture X_n (§7): the linear law P_n = P_T0 · X_n."""
+    return p.cell.turgor_fresh_pa * nominal
+
+
+def contraction_factor(p: ModelParams, nominal: float) -> float:
+    """Rest-length factor s(X) of the wall contraction option (§5): 1, or 1 − c(1 − X_n)."""
+    if p.wall.contraction == "linear":
+        return 1.0 - p.wall.contraction_coefficient * (1.0 - nominal)
+    return 1.0

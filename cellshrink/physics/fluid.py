@@ -1,0 +1,91 @@
+"""SPH fluid laws (docs/model.md §4): equation of state, the pair terms of continuity,
+pressure and Morris viscosity, and the Shepard density re-normalisation.
+
+Pair functions take scalars and return contributions for particle i from neighbour j;
+the neighbour loop (:mod:`cellshrink.physics.loop`) sums them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .kernel import kernel_w
+
+
+@njit(cache=True, inline="always")
+def eos_pressure(rho: float, rho0: float, modulus: float) -> float:
+    """P = K (ρ/ρ0 − 1) (eq. F3)."""
+    return modulus * (rho / rho0 - 1.0)
+
+
+@njit(cache=True, inline="always")
+def continuity_rate(m_j: float, f: float, vdotr: float) -> float:
+    """dρ_i/dt term m_j (v_i − v_j)·∇_i W_ij = m_j F (v_ij · x_ij) (eq. F2)."""
+    return m_j * f * vdotr
+
+
+@njit(cache=True, inline="always")
+def density_diffusion(m_j: float, rho_i: float, rho_j: float, f: float, coeff: float) -> float:
+    """δ-SPH density diffusion term (Molteni & Colagrossi 2009), coeff = δ h c:
+    dρ_i/dt += δ h c · 2(ρ_j − ρ_i)(x_j − x_i)·∇_i W_ij / r² · m_j/ρ_j = −2 coeff (ρ_j − ρ_i) F m_j/ρ_j (eq. F7)."""
+    return -2.0 * coeff * (rho_j - rho_i) * f * m_j / rho_j
+
+
+@njit(cache=True, inline="always")
+def pressure_coefficient(m_j: float, p_i: float, rho_i: float, p_j: float, rho_j: float, f: float) -> float:
+    """Scalar c with dv_i/dt += c · x_ij for −m_j (P_i/ρ_i² + P_j/ρ_j²) ∇_i W_ij (eq. F4)."""
+    return -m_j * (p_i / (rho_i * rho_i) + p_j / (rho_j * rho_j)) * f
+
+
+@njit(cache=True, inline="always")
+def viscous_coefficient(m_j: float, mu: float, rho_i: float, rho_j: float, f: float, r2: float, h: float) -> float:
+    """Scalar c with dv_i/dt += c · v_ij for Morris et al. (1997) viscosity (eq. F5):
+    m_j (μ_i + μ_j)(x_ij·∇_i W_ij) / (ρ_i ρ_j (r² + 0.01 h²)), μ_i = μ_j = μ."""
+    return m_j * 2.0 * mu * f * r2 / (rho_i * rho_j * (r2 + 0.01 * h * h))
+
+
+@njit(cache=True, parallel=True)
+def shepard_density(x, m, rho, n_fluid, start, nbr, h, kind, out):
+    """Shepard re-normalisation ρ_i = Σ_j m_j W_ij / Σ_j (m_j/ρ_j) W_ij over fluid j (self included) (eq. F6).
+
+    Writes into ``out`` (length ≥ n_fluid) so that every particle sees the old densities.
+    """
+    support2 = 4.0 * h * h
+    for i in prange(n_fluid):
+        w0 = kernel_w(0.0, h, kind)
+        num = m[i] * w0
+        den = m[i] / rho[i] * w0
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            if j >= n_fluid:
+                continue
+            dx = x[i, 0] - x[j, 0]
+            dy = x[i, 1] - x[j, 1]
+            dz = x[i, 2] - x[j, 2]
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 >= support2:
+                continue
+            w = kernel_w(np.sqrt(r2), h, kind)
+            num += m[j] * w
+            den += m[j] / rho[j] * w
+        out[i] = num / den
+
+
+@njit(cache=True, parallel=True)
+def summation_density(x, m, n_fluid, start, nbr, h, kind, out):
+    """ρ_i = Σ_j m_j W_ij over fluid j including i (diagnostics and tests)."""
+    support2 = 4.0 * h * h
+    for i in prange(n_fluid):
+        s = m[i] * kernel_w(0.0, h, kind)
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            if j >= n_fluid:
+                continue
+            dx = x[i, 0] - x[j, 0]
+            dy = x[i, 1] - x[j, 1]
+            dz = x[i, 2] - x[j, 2]
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 < support2:
+                s += m[j] * kernel_w(np.sqrt(r2), h, kind)
+        out[i] = s

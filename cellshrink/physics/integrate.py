@@ -1,0 +1,115 @@
+"""Kick–drift–kick pieces and the per-step reductions for the time-step limits (docs/model.md §8)."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+
+@njit(cache=True, parallel=True)
+def total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, acc):
+    """a_i = a_sph + f_contact/m for fluid; (f_bond + f_contact)/m for wall."""
+    n = m.shape[0]
+    for i in prange(n):
+        inv = 1.0 / m[i]
+        if i < n_fluid:
+            for d in range(3):
+                acc[i, d] = acc_sph[i, d] + fcontact[i, d] * inv
+        else:
+            w = i - n_fluid
+            for d in range(3):
+                acc[i, d] = (fbond[w, d] + fcontact[i, d]) * inv
+
+
+@njit(cache=True, parallel=True)
+def kick(v, acc, dt):
+    """v ← v + dt·a."""
+    for i in prange(v.shape[0]):
+        v[i, 0] += dt * acc[i, 0]
+        v[i, 1] += dt * acc[i, 1]
+        v[i, 2] += dt * acc[i, 2]
+
+
+@njit(cache=True, parallel=True)
+def drift(x, v, n_fluid, dt):
+    """x ← x + dt·v for all particles."""
+    for i in prange(x.shape[0]):
+        x[i, 0] += dt * v[i, 0]
+        x[i, 1] += dt * v[i, 1]
+        x[i, 2] += dt * v[i, 2]
+
+
+@njit(cache=True, parallel=True)
+def advance_density(rho, drho, n_fluid, dt):
+    """ρ ← ρ + dt·dρ/dt for fluid (continuity, eq. F2)."""
+    for i in prange(n_fluid):
+        rho[i] += dt * drho[i]
+
+
+@njit(cache=True)
+def step_limits(v, acc, m, n_fluid, kcontact, kt_wall):
+    """Reductions for Δt (§8): (max fluid speed, max |a|, min m/Σ|df/dr| over contact particles,
+    min m_w/k_t over wall particles, rms fluid speed, kinetic energy, finite flag)."""
+    vmax2 = 0.0
+    amax2 = 0.0
+    contact_ratio = math.inf
+    spring_ratio = math.inf
+    v2sum = 0.0
+    ke = 0.0
+    finite = True
+    n = v.shape[0]
+    for i in range(n):
+        s2 = v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2
+        a2 = acc[i, 0] ** 2 + acc[i, 1] ** 2 + acc[i, 2] ** 2
+        if not (math.isfinite(s2) and math.isfinite(a2)):
+            finite = False
+        ke += 0.5 * m[i] * s2
+        if i < n_fluid:
+            v2sum += s2
+            if s2 > vmax2:
+                vmax2 = s2
+        else:
+            k = kt_wall[i - n_fluid]
+            if k > 0.0 and m[i] / k < spring_ratio:
+                spring_ratio = m[i] / k
+        if a2 > amax2:
+            amax2 = a2
+        if kcontact[i] > 0.0 and m[i] / kcontact[i] < contact_ratio:
+            contact_ratio = m[i] / kcontact[i]
+    vrms = math.sqrt(v2sum / max(n_fluid, 1))
+    return math.sqrt(vmax2), math.sqrt(amax2), contact_ratio, spring_ratio, vrms, ke, finite
+
+
+@njit(cache=True)
+def wall_normal_load(fcontact, n_fluid, normals):
+    """Σ_w f_contact,w · n̂_w (outward) and Σ_w |f_contact,w| over the wall (turgor, §7; check §10.5)."""
+    s = 0.0
+    a = 0.0
+    for w in range(normals.shape[0]):
+        i = n_fluid + w
+        s += fcontact[i, 0] * normals[w, 0] + fcontact[i, 1] * normals[w, 1] + fcontact[i, 2] * normals[w, 2]
+        a += math.sqrt(fcontact[i, 0] ** 2 + fcontact[i, 1] ** 2 + fcontact[i, 2] ** 2)
+    return s, a
+
+
+@njit(cache=True, parallel=True)
+def nearest_wall_distance(x, n_fluid, out):
+    """Distance from each fluid particle to the nearest wall particle (brute force; measurements only)."""
+    n = x.shape[0]
+    for i in prange(n_fluid):
+        best = math.inf
+        for k in range(n_fluid, n):
+            d2 = (x[i, 0] - x[k, 0]) ** 2 + (x[i, 1] - x[k, 1]) ** 2 + (x[i, 2] - x[k, 2]) ** 2
+            if d2 < best:
+                best = d2
+        out[i] = math.sqrt(best)
+
+
+@njit(cache=True)
+def fluid_volume(m, rho, n_fluid):
+    """Σ m_i/ρ_i over the fluid (sets the smoothing length, §4)."""
+    s = 0.0
+    for i in range(n_fluid):
+        s += m[i] / rho[i]
+    return s

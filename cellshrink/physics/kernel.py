@@ -1,0 +1,48 @@
+"""SPH smoothing kernels in 3-D, support radius 2h (docs/model.md §4, eq. S1).
+
+Each kernel gives W(r, h) and the gradient factor F(r, h) = (1/r) dW/dr, so that
+∇_i W_ij = F(r_ij, h) · (x_i − x_j). ``kind`` selects the kernel inside the loops:
+0 = Wendland C2, 1 = cubic B-spline.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+WENDLAND_C2 = 0
+CUBIC_SPLINE = 1
+KERNEL_IDS = {"wendland_c2": WENDLAND_C2, "cubic_spline": CUBIC_SPLINE}
+
+
+@njit(cache=True, inline="always")
+def kernel_w(r: float, h: float, kind: int) -> float:
+    """W(r, h). Wendland C2: 21/(16π h³)(1 − q/2)⁴(2q + 1); cubic spline: 1/(π h³)·{…}; q = r/h < 2."""
+    q = r / h
+    if q >= 2.0:
+        return 0.0
+    if kind == WENDLAND_C2:
+        t = 1.0 - 0.5 * q
+        return 21.0 / (16.0 * math.pi * h * h * h) * t * t * t * t * (2.0 * q + 1.0)
+    sigma = 1.0 / (math.pi * h * h * h)
+    if q < 1.0:
+        return sigma * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+    t = 2.0 - q
+    return sigma * 0.25 * t * t * t
+
+
+@njit(cache=True, inline="always")
+def kernel_f(r: float, h: float, kind: int) -> float:
+    """F = (1/r) dW/dr, finite at r = 0. Wendland C2: −105/(16π h⁵)(1 − q/2)³."""
+    q = r / h
+    if q >= 2.0:
+        return 0.0
+    if kind == WENDLAND_C2:
+        t = 1.0 - 0.5 * q
+        return -105.0 / (16.0 * math.pi * h**5) * t * t * t
+    sigma = 1.0 / (math.pi * h**5)
+    if q < 1.0:
+        return sigma * (-3.0 + 2.25 * q)
+    t = 2.0 - q
+    return -sigma * 0.75 * t * t / q

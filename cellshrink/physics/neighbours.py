@@ -1,0 +1,326 @@
+"""Cell-linked-list neighbour search for the SPH fluid / DEM wall particles.
+
+A pair (i, j), i != j, is a neighbour pair when both particles are fluid and
+``d2 < cutoff_ff**2``, or exactly one is wall and ``d2 < cutoff_fw**2``, with
+``d2 = dx*dx + dy*dy + dz*dz``.  Wall-wall pairs are never neighbours (they
+interact through the bond array).  Lists are returned in CSR form
+(``start``, ``nbr``): the neighbours of ``i`` are ``nbr[start[i]:start[i+1]]``,
+sorted ascending; the list is symmetric and has no length cap.
+
+Build: points are binned into cubic cells of side ``max(cutoff) / SUB`` by a
+counting sort, positions are copied into cell order (structure of arrays),
+and a two-pass (count, fill) scan of the surrounding cells produces the CSR
+arrays.  Cells are numbered x-fastest, so each stencil row (fixed y, z) is one
+contiguous range of the sorted array; rows farther than the cutoff are
+skipped and each row's x range is trimmed to the cutoff sphere
+(conservatively, so no pair is ever missed).  Slices are sorted for free by a
+CSR transpose, which for a symmetric list yields the same list sorted.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+# Cells per cutoff length (cell side = max(cutoff) / SUB; measured fastest).
+SUB = 2
+# Grid size cap: at most min(MAX_CELLS, max(MIN_CELL_CAP, CELLS_PER_PARTICLE*N)).
+MAX_CELLS = 2_000_000
+MIN_CELL_CAP = 4096
+CELLS_PER_PARTICLE = 16
+# Relative + absolute (cell units) margin on the stencil radius, so rounding in
+# the cell coordinates can never exclude a pair closer than the cutoff.
+_REL_MARGIN = 1e-6
+_ABS_MARGIN = 1e-6
+
+
+# --------------------------------------------------------------------------
+# njit kernels
+# --------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _cell_coord(v, lo, inv_h, n):
+    """Cell-unit coordinate ``u`` and its clamped cell index."""
+    u = (v - lo) * inv_h
+    return u, min(max(int(u), 0), n - 1)
+
+
+@njit(cache=True)
+def _bounding_box(x):
+    """Per-axis minimum and maximum of ``x (N>=1, 3)``."""
+    lo = x[0].copy()
+    hi = x[0].copy()
+    for i in range(1, x.shape[0]):
+        for d in range(3):
+            v = x[i, d]
+            if v < lo[d]:
+                lo[d] = v
+            if v > hi[d]:
+                hi[d] = v
+    return lo, hi
+
+
+@njit(cache=True)
+def _cell_sort(x, is_wall, lo, inv_h, nx, ny, nz):
+    """Stable counting sort of the particles into cells.
+
+    Returns ``cell_start (ncell+1,)``, ``order`` (sorted slot -> particle) and
+    the positions ``xs (3, N)`` / wall flags ``ws`` in sorted order.
+    """
+    n = x.shape[0]
+    ncell = nx * ny * nz
+    cell = np.empty(n, np.int64)
+    cell_start = np.zeros(ncell + 1, np.int64)
+    for i in range(n):
+        cx = _cell_coord(x[i, 0], lo[0], inv_h, nx)[1]
+        cy = _cell_coord(x[i, 1], lo[1], inv_h, ny)[1]
+        cz = _cell_coord(x[i, 2], lo[2], inv_h, nz)[1]
+        c = (cz * ny + cy) * nx + cx
+        cell[i] = c
+        cell_start[c + 1] += 1
+    for c in range(ncell):
+        cell_start[c + 1] += cell_start[c]
+    fill = cell_start[:ncell].copy()
+    order = np.empty(n, np.int64)
+    xs = np.empty((3, n), np.float64)
+    ws = np.empty(n, np.uint8)
+    for i in range(n):
+        c = cell[i]
+        p = fill[c]
+        fill[c] = p + 1
+        order[p] = i
+        xs[0, p] = x[i, 0]
+        xs[1, p] = x[i, 1]
+        xs[2, p] = x[i, 2]
+        ws[p] = is_wall[i]
+    return cell_start, order, xs, ws
+
+
+@njit(cache=True, inline="always")
+def _gap(u, c):
+    """Distance (cell units) from coordinate ``u`` to cell interval [c, c+1]."""
+    return max(0.0, c - u, u - (c + 1.0))
+
+
+@njit(cache=True, inline="always")
+def _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
+          cff2, cfw2, rc_f, rc_w, out, off, write):
+    """Visit the cells around sorted slot ``p``; return its neighbour count
+    and, if ``write``, store the neighbours at ``out[off:off+count]`` (plus
+    one scratch store at ``out[off+count]``)."""
+    xi = xs[0, p]
+    yi = xs[1, p]
+    zi = xs[2, p]
+    ux, cx = _cell_coord(xi, lo[0], inv_h, nx)
+    uy, cy = _cell_coord(yi, lo[1], inv_h, ny)
+    uz, cz = _cell_coord(zi, lo[2], inv_h, nz)
+    # Squared cutoff against a fluid / a wall candidate (-1: never); stencil
+    # radius in cell units.
+    if ws[p] != 0:
+        c2f = cfw2
+        c2w = -1.0
+        rc = rc_w
+    else:
+        c2f = cff2
+        c2w = cfw2
+        rc = rc_f
+    rc2 = rc * rc
+    k = 0
+    for z in range(max(int(uz - rc), 0), min(int(uz + rc), nz - 1) + 1):
+        gz = _gap(uz, z)
+        for y in range(max(int(uy - rc), 0), min(int(uy + rc), ny - 1) + 1):
+            gy = _gap(uy, y)
+            r2 = rc2 - gy * gy - gz * gz
+            if r2 < 0.0:
+                continue
+            rx = math.sqrt(r2)
+            base = (z * ny + y) * nx
+            x0 = max(int(ux - rx), 0)
+            x1 = min(int(ux + rx), nx - 1)
+            for q in range(cell_start[base + x0], cell_start[base + x1 + 1]):
+                c2 = c2w if ws[q] != 0 else c2f
+                dx = xs[0, q] - xi
+                dy = xs[1, q] - yi
+                dz = xs[2, q] - zi
+                hit = (dx * dx + dy * dy + dz * dz < c2) & (q != p)
+                if write:
+                    # Branch-free: always store, advance only on a hit.
+                    out[off + k] = order[q]
+                k += hit
+    return k
+
+
+@njit(cache=True, parallel=True)
+def _count_pass(xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
+                cff2, cfw2, rc_f, rc_w):
+    """Pass 1: number of neighbours of each particle (original indexing)."""
+    n = xs.shape[1]
+    cnt = np.empty(n, np.int64)
+    dummy = np.empty(1, np.int32)
+    for p in prange(n):
+        cnt[order[p]] = _scan(p, xs, ws, cell_start, order, lo, inv_h,
+                              nx, ny, nz, cff2, cfw2, rc_f, rc_w,
+                              dummy, 0, False)
+    return cnt
+
+
+@njit(cache=True, parallel=True)
+def _fill_pass(xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
+               cff2, cfw2, rc_f, rc_w, start):
+    """Pass 2: neighbours of particle i in traversal order, stored at
+    ``tmp[start[i]+i : start[i+1]+i]`` (one scratch slot per particle)."""
+    n = xs.shape[1]
+    tmp = np.empty(start[n] + n, np.int32)
+    for p in prange(n):
+        i = order[p]
+        _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
+              cff2, cfw2, rc_f, rc_w, tmp, start[i] + i, True)
+    return tmp
+
+
+@njit(cache=True)
+def _transpose(tmp, start):
+    """CSR transpose of the padded ``tmp``. As the list is symmetric, this yields the same list with
+    every slice sorted ascending (sources are visited in increasing index)."""
+    n = start.shape[0] - 1
+    pos = start[:n].copy()
+    nbr = np.empty(start[n], np.int32)
+    for j in range(n):
+        for e in range(start[j] + j, start[j + 1] + j):
+            i = tmp[e]
+            nbr[pos[i]] = j
+            pos[i] += 1
+    return nbr
+
+
+@njit(cache=True)
+def _exclusive_sum(cnt):
+    """``start[0] = 0``, ``start[i+1] = start[i] + cnt[i]``."""
+    n = cnt.shape[0]
+    start = np.empty(n + 1, np.int64)
+    start[0] = 0
+    for i in range(n):
+        start[i + 1] = start[i] + cnt[i]
+    return start
+
+
+@njit(cache=True, parallel=True)
+def max_displacement_sq(x, x_ref):
+    """Largest squared displacement ``max_i |x_i - x_ref_i|**2`` (0.0 if N=0).
+
+    Rebuild a list built with a skin when ``2*sqrt(result) > skin``.
+    """
+    n = x.shape[0]
+    m = 0.0
+    for i in prange(n):
+        dx = x[i, 0] - x_ref[i, 0]
+        dy = x[i, 1] - x_ref[i, 1]
+        dz = x[i, 2] - x_ref[i, 2]
+        m = max(m, dx * dx + dy * dy + dz * dz)
+    return m
+
+
+# --------------------------------------------------------------------------
+# Python wrappers
+# --------------------------------------------------------------------------
+def _check_cutoff(value, name):
+    v = float(value)
+    if not (math.isfinite(v) and v > 0.0):
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return v
+
+
+def _check_inputs(x, is_wall, cutoff_ff, cutoff_fw):
+    cff = _check_cutoff(cutoff_ff, "cutoff_ff")
+    cfw = _check_cutoff(cutoff_fw, "cutoff_fw")
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    if x.ndim != 2 or x.shape[1] != 3:
+        raise ValueError(f"x must have shape (N, 3), got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("x contains non-finite positions")
+    w = np.ascontiguousarray(is_wall)
+    if w.shape != (x.shape[0],):
+        raise ValueError(f"is_wall must have shape ({x.shape[0]},), got {w.shape}")
+    if w.size and (np.any(w < 0) or np.any(w > 1)):
+        raise ValueError("is_wall must contain only 0 (fluid) or 1 (wall)")
+    return x, w.astype(np.uint8, copy=False), cff, cfw
+
+
+def _grid(x, cut):
+    """Bounding-box origin, cell side and grid dimensions (capped)."""
+    n = x.shape[0]
+    lo, hi = _bounding_box(x)
+    ext = hi - lo
+    if not np.all(np.isfinite(ext)):
+        raise ValueError("x: coordinate spread overflows float64")
+    cap = min(MAX_CELLS, max(MIN_CELL_CAP, CELLS_PER_PARTICLE * n))
+    h = cut / SUB
+    while True:
+        dims = [int(min(e / h, 4.0 * MAX_CELLS)) + 1 for e in ext]
+        if dims[0] * dims[1] * dims[2] <= cap:
+            break
+        h *= 1.25
+    return lo, h, dims
+
+
+def build_neighbour_list(x, is_wall, cutoff_ff, cutoff_fw):
+    """Symmetric CSR neighbour list of fluid/wall particles.
+
+    Parameters: ``x (N,3)`` positions, ``is_wall (N,)`` 0/1 flags, positive
+    cutoffs for fluid-fluid and fluid-wall pairs (wall-wall: never).
+    Returns ``(start (N+1,) int64, nbr (start[N],) int32, n_cells)``; slices
+    are sorted ascending.  Raises ValueError for non-finite positions, bad
+    shapes or non-positive cutoffs.
+    """
+    x, w, cff, cfw = _check_inputs(x, is_wall, cutoff_ff, cutoff_fw)
+    n = x.shape[0]
+    if n == 0:
+        return np.zeros(1, np.int64), np.zeros(0, np.int32), 0
+    lo, h, (nx, ny, nz) = _grid(x, max(cff, cfw))
+    inv_h = 1.0 / h
+    # Stencil radii (cell units) of a fluid and of a wall particle.
+    rc_f = max(cff, cfw) * inv_h * (1.0 + _REL_MARGIN) + _ABS_MARGIN
+    rc_w = cfw * inv_h * (1.0 + _REL_MARGIN) + _ABS_MARGIN
+    cell_start, order, xs, ws = _cell_sort(x, w, lo, inv_h, nx, ny, nz)
+    args = (xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
+            cff * cff, cfw * cfw, rc_f, rc_w)
+    start = _exclusive_sum(_count_pass(*args))
+    nbr = _transpose(_fill_pass(*args, start), start)
+    return start, nbr, nx * ny * nz
+
+
+def neighbour_stats(start, is_wall):
+    """``(mean_fluid, max_fluid, mean_wall, max_wall)`` neighbour counts per
+    fluid / wall particle (0.0 and 0 for a kind with no particle)."""
+    cnt = np.diff(np.asarray(start, dtype=np.int64))
+    wall = np.asarray(is_wall) != 0
+    out = []
+    for sel in (~wall, wall):
+        c = cnt[sel]
+        out += [float(c.mean()), int(c.max())] if c.size else [0.0, 0]
+    return tuple(out)
+
+
+def pairs_from_csr(start, nbr):
+    """Directed (i, j) pairs of a CSR list as a lexicographically sorted (M,2)
+    int64 array (slices sorted ascending, as produced by the builder)."""
+    start = np.asarray(start, dtype=np.int64)
+    i = np.repeat(np.arange(start.size - 1, dtype=np.int64), np.diff(start))
+    return np.stack([i, np.asarray(nbr, dtype=np.int64)], axis=1)
+
+
+def brute_force_pairs(x, is_wall, cutoff_ff, cutoff_fw):
+    """O(N^2) numpy reference: sorted (M,2) int64 array of all directed
+    neighbour pairs (i, j), i != j (both (i, j) and (j, i) appear)."""
+    x = np.asarray(x, dtype=np.float64).reshape(-1, 3)
+    w = np.asarray(is_wall) != 0
+    cff, cfw = float(cutoff_ff), float(cutoff_fw)
+    dx = x[:, None, 0] - x[None, :, 0]
+    dy = x[:, None, 1] - x[None, :, 1]
+    dz = x[:, None, 2] - x[None, :, 2]
+    d2 = dx * dx + dy * dy + dz * dz
+    n_wall = w[:, None].astype(np.int8) + w[None, :].astype(np.int8)
+    c2 = np.where(n_wall == 0, cff * cff, cfw * cfw)
+    ok = (d2 < c2) & (n_wall < 2)
+    np.fill_diagonal(ok, False)
+    i, j = np.nonzero(ok)
+    return np.stack([i, j], axis=1).astype(np.int64)

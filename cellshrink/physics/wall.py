@@ -1,0 +1,165 @@
+"""Cell-wall laws (docs/model.md §5): neo-Hookean bond force of fixed thickness, bond
+dashpot (explicit force or exact implicit decay), and the wall's current mesh measures.
+
+Bonds are a fixed edge array (j, k) over wall-local indices with rest length l0 and rest
+area A_b; they never enter the neighbour search. Wall particle w is global particle
+``n_fluid + w``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True, inline="always")
+def bond_force(length: float, l0: float, area: float, g_t: float) -> float:
+    """Central bond force, positive in tension: f_b = (2 G T0 A_b / l0)(λ³ − λ⁻³), λ = l/l0 (eq. W1).
+
+    ``g_t`` is G·T0.
+    """
+    lam = length / l0
+    return 2.0 * g_t * area / l0 * (lam * lam * lam - 1.0 / (lam * lam * lam))
+
+
+@njit(cache=True, inline="always")
+def bond_energy(length: float, l0: float, area: float, g_t: float) -> float:
+    """U_b = 2 G T0 A_b (λ⁴/4 + λ⁻²/2 − 3/4) with dU_b/dl = f_b (tests)."""
+    lam = length / l0
+    return 2.0 * g_t * area * (0.25 * lam**4 + 0.5 / (lam * lam) - 0.75)
+
+
+@njit(cache=True, inline="always")
+def bond_tangent_stiffness(length: float, l0: float, area: float, g_t: float) -> float:
+    """k_t = df_b/dl = (2 G T0 A_b / l0²)(3λ² + 3λ⁻⁴) (§8)."""
+    lam = length / l0
+    return 2.0 * g_t * area / (l0 * l0) * (3.0 * lam * lam + 3.0 / lam**4)
+
+
+@njit(cache=True, parallel=True)
+def wall_bond_forces(x, v, n_fluid, bonds, l0, area, inc_start, inc_bond, inc_other, g_t,
+                     gamma_explicit, force, kt_max_out):
+    """Gather bond forces on each wall particle over its incident bonds (each bond evaluated by
+    both ends, exactly antisymmetric). Adds the explicit dashpot f = −γ((v_k − v_j)·ê)ê when
+    ``gamma_explicit`` > 0. Writes ``force[w]`` (wall-local) and, per wall particle, the largest
+    tangent stiffness of its bonds into ``kt_max_out[w]``."""
+    n_wall = inc_start.shape[0] - 1
+    for w in prange(n_wall):
+        i = n_fluid + w
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        kmax = 0.0
+        for s in range(inc_start[w], inc_start[w + 1]):
+            b = inc_bond[s]
+            j = n_fluid + inc_other[s]
+            dx = x[j, 0] - x[i, 0]
+            dy = x[j, 1] - x[i, 1]
+            dz = x[j, 2] - x[i, 2]
+            length = math.sqrt(dx * dx + dy * dy + dz * dz)
+            c = bond_force(length, l0[b], area[b], g_t) / length
+            if gamma_explicit > 0.0:
+                vrel = ((v[j, 0] - v[i, 0]) * dx + (v[j, 1] - v[i, 1]) * dy + (v[j, 2] - v[i, 2]) * dz) / length
+                c += gamma_explicit * vrel / length
+            fx += c * dx
+            fy += c * dy
+            fz += c * dz
+            kt = bond_tangent_stiffness(length, l0[b], area[b], g_t)
+            if kt > kmax:
+                kmax = kt
+        force[w, 0] = fx
+        force[w, 1] = fy
+        force[w, 2] = fz
+        kt_max_out[w] = kmax
+
+
+@njit(cache=True)
+def implicit_dashpot(x, v, m, n_fluid, bonds, gamma, dt):
+    """Exact decay of each bond's relative normal velocity over dt (eq. W3), one sequential sweep.
+
+    For bond (j, k) with reduced mass μ = m_j m_k/(m_j + m_k) the normal relative velocity
+    decays by exp(−γ dt/μ) (= exp(−2γ dt/m_w) for equal masses); the impulse is applied equal and
+    opposite, so momentum is conserved and kinetic energy never grows.
+    """
+    for b in range(bonds.shape[0]):
+        j = n_fluid + bonds[b, 0]
+        k = n_fluid + bonds[b, 1]
+        ex = x[k, 0] - x[j, 0]
+        ey = x[k, 1] - x[j, 1]
+        ez = x[k, 2] - x[j, 2]
+        inv = 1.0 / math.sqrt(ex * ex + ey * ey + ez * ez)
+        ex *= inv
+        ey *= inv
+        ez *= inv
+        vrel = (v[k, 0] - v[j, 0]) * ex + (v[k, 1] - v[j, 1]) * ey + (v[k, 2] - v[j, 2]) * ez
+        mu = m[j] * m[k] / (m[j] + m[k])
+        impulse = mu * vrel * (1.0 - math.exp(-gamma * dt / mu))
+        aj = impulse / m[j]
+        ak = impulse / m[k]
+        v[j, 0] += aj * ex
+        v[j, 1] += aj * ey
+        v[j, 2] += aj * ez
+        v[k, 0] -= ak * ex
+        v[k, 1] -= ak * ey
+        v[k, 2] -= ak * ez
+
+
+@njit(cache=True)
+def mesh_measures(x, n_fluid, triangles, normals_out):
+    """Enclosed volume (divergence theorem), area, and area-weighted outward vertex normals
+    (unit, wall-local, written into ``normals_out``) of the current wall mesh. Returns (V, A)."""
+    n_wall = normals_out.shape[0]
+    for w in range(n_wall):
+        normals_out[w, 0] = 0.0
+        normals_out[w, 1] = 0.0
+        normals_out[w, 2] = 0.0
+    vol = 0.0
+    area = 0.0
+    for t in range(triangles.shape[0]):
+        a = n_fluid + triangles[t, 0]
+        b = n_fluid + triangles[t, 1]
+        c = n_fluid + triangles[t, 2]
+        ux = x[b, 0] - x[a, 0]
+        uy = x[b, 1] - x[a, 1]
+        uz = x[b, 2] - x[a, 2]
+        wx = x[c, 0] - x[a, 0]
+        wy = x[c, 1] - x[a, 1]
+        wz = x[c, 2] - x[a, 2]
+        nx = uy * wz - uz * wy
+        ny = uz * wx - ux * wz
+        nz = ux * wy - uy * wx
+        area += 0.5 * math.sqrt(nx * nx + ny * ny + nz * nz)
+        vol += (x[a, 0] * (x[b, 1] * x[c, 2] - x[b, 2] * x[c, 1])
+                + x[a, 1] * (x[b, 2] * x[c, 0] - x[b, 0] * x[c, 2])
+                + x[a, 2] * (x[b, 0] * x[c, 1] - x[b, 1] * x[c, 0])) / 6.0
+        for q in range(3):
+            w = triangles[t, q]
+            normals_out[w, 0] += nx
+            normals_out[w, 1] += ny
+            normals_out[w, 2] += nz
+    for w in range(n_wall):
+        s = math.sqrt(normals_out[w, 0] ** 2 + normals_out[w, 1] ** 2 + normals_out[w, 2] ** 2)
+        if s > 0.0:
+            normals_out[w, 0] /= s
+            normals_out[w, 1] /= s
+            normals_out[w, 2] /= s
+    return vol, area
+
+
+@njit(cache=True)
+def bond_stretch_stats(x, n_fluid, bonds, l0):
+    """(min, mean, max) bond stretch λ = l/l0 of the current wall."""
+    lo = np.inf
+    hi = 0.0
+    s = 0.0
+    for b in range(bonds.shape[0]):
+        j = n_fluid + bonds[b, 0]
+        k = n_fluid + bonds[b, 1]
+        d = math.sqrt((x[k, 0] - x[j, 0]) ** 2 + (x[k, 1] - x[j, 1]) ** 2 + (x[k, 2] - x[j, 2]) ** 2)
+        lam = d / l0[b]
+        s += lam
+        lo = min(lo, lam)
+        hi = max(hi, lam)
+    return lo, s / max(bonds.shape[0], 1), hi

@@ -1,0 +1,87 @@
+"""Closed-form results of the model used to lay out states, set contact strengths and check runs.
+
+Equation numbers refer to docs/model.md.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def wall_pressure(stretch: float, shear_modulus: float, thickness: float, rest_radius: float) -> float:
+    """Pressure held by the inflated bond network, P(λ) = (2 G T0 / R_r)(λ − λ⁻⁵) (eq. W2)."""
+    return 2.0 * shear_modulus * thickness / rest_radius * (stretch - stretch**-5)
+
+
+def wall_pressure_slope(stretch: float, shear_modulus: float, thickness: float, rest_radius: float) -> float:
+    """dP/dλ of :func:`wall_pressure`."""
+    return 2.0 * shear_modulus * thickness / rest_radius * (1.0 + 5.0 * stretch**-6)
+
+
+def solve_stretch_at_radius(pressure: float, shear_modulus: float, thickness: float, radius: float) -> float:
+    """λ such that a wall laid out at ``radius`` with rest radius radius/λ holds ``pressure``.
+
+    Solves P = (2 G T0 λ / R)(λ − λ⁻⁵), i.e. the pre-stretch λ_fresh of §3 when R = D0/2.
+    The left side is increasing in λ > 1, so bisection on [1, 100] is safe.
+    """
+    if pressure <= 0.0:
+        raise ValueError("turgor must be > 0 to pre-stretch the wall")
+    c = 2.0 * shear_modulus * thickness / radius
+
+    def g(lam: float) -> float:
+        return c * lam * (lam - lam**-5) - pressure
+
+    lo, hi = 1.0, 100.0
+    if g(hi) < 0.0:
+        raise ValueError("the wall cannot hold this turgor at any stretch below 100")
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if g(mid) > 0.0:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
+
+
+def solve_stretch_at_pressure(pressure: float, shear_modulus: float, thickness: float, rest_radius: float) -> float:
+    """λ ≥ 1 with P(λ) = pressure for a wall of rest radius R_r (spherical estimate, §7).
+
+    A non-positive pressure gives λ = 1 (the wall at rest; the model has no buckled branch).
+    """
+    if pressure <= 0.0:
+        return 1.0
+    lo, hi = 1.0, 100.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if wall_pressure(mid, shear_modulus, thickness, rest_radius) > pressure:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
+
+
+def transfer_time(radius: float, stretch: float, shear_modulus: float, thickness: float,
+                  rest_radius: float, permeability: float) -> float:
+    """Relaxation time of the transfer law, τ = (R/3)/(L_p ε_w) with ε_w = V dP/dV (§7)."""
+    elastic_modulus = stretch / 3.0 * wall_pressure_slope(stretch, shear_modulus, thickness, rest_radius)
+    return radius / 3.0 / (permeability * elastic_modulus)
+
+
+def contact_repulsion_strength(pressure: float, wall_area_per_particle: float, spacing: float,
+                               standoff: float, rc_factor: float, attraction_ratio: float) -> float:
+    """D_rep that puts a fluid particle at stand-off d* = standoff·r0 under ``pressure`` (eq. C3).
+
+    With the wall smeared at area a_w per particle the normal load at distance d < r0 is
+    F_n(d) = (π d / 2a_w){D_rep[(r0/d)² − 1]² − D_att[1 − (r0/r_c)²]²}; setting
+    F_n(d*) = P Δ² with r0 = Δ and D_att = ratio·D_rep gives D_rep.
+    """
+    rep = (1.0 / standoff**2 - 1.0) ** 2
+    att = attraction_ratio * (1.0 - 1.0 / rc_factor**2) ** 2
+    if rep <= att:
+        raise ValueError("contact: attraction cancels repulsion at the chosen stand-off")
+    d_star = standoff * spacing
+    return pressure * spacing**2 * 2.0 * wall_area_per_particle / (math.pi * d_star) / (rep - att)
+
+
+def sphere_volume(radius: float) -> float:
+    return 4.0 / 3.0 * math.pi * radius**3

@@ -1,0 +1,204 @@
+"""Tests for cellshrink.physics.containment (winding-number inside tests)."""
+
+import time
+
+import numba
+import numpy as np
+import pytest
+
+from cellshrink.physics.containment import (
+    count_outside,
+    outside_indices,
+    point_triangle_distance,
+    points_inside_mesh,
+    safe_radius,
+    winding_number,
+)
+
+
+
+def icosphere(level, radius=1.0):
+    p = (1 + 5 ** 0.5) / 2
+    v = np.array([[-1, p, 0], [1, p, 0], [-1, -p, 0], [1, -p, 0], [0, -1, p], [0, 1, p],
+                  [0, -1, -p], [0, 1, -p], [p, 0, -1], [p, 0, 1], [-p, 0, -1], [-p, 0, 1]], float)
+    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
+                  [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
+                  [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]], np.int64)
+    v /= np.linalg.norm(v, axis=1)[:, None]
+    for _ in range(level):
+        e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+        ue, inv = np.unique(e, axis=0, return_inverse=True)
+        inv = inv.ravel()
+        mid = v[ue[:, 0]] + v[ue[:, 1]]
+        mid /= np.linalg.norm(mid, axis=1)[:, None]
+        m = len(v) + inv.reshape(3, -1).T  # midpoints of edges 01, 12, 20
+        v = np.vstack([v, mid])
+        a, b, c = f.T
+        f = np.vstack([np.c_[a, m[:, 0], m[:, 2]], np.c_[b, m[:, 1], m[:, 0]],
+                       np.c_[c, m[:, 2], m[:, 1]], m])
+    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    flip = np.einsum("ij,ij->i", n, v[f].mean(axis=1)) < 0
+    f[flip] = f[flip][:, ::-1]
+    return v * radius, f
+
+def voxel_mesh(filled, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0)):
+    """Closed outward surface of a boolean voxel grid (unit cells scaled by spacing)."""
+    filled = np.asarray(filled, bool)
+    pad = np.pad(filled, 1)
+    quads, normals = [], []
+    for idx in zip(*np.nonzero(filled)):
+        i, j, k = idx
+        for ax in range(3):
+            for s in (-1, 1):
+                nb = [i + 1, j + 1, k + 1]
+                nb[ax] += s
+                if pad[tuple(nb)]:
+                    continue
+                o = np.array(idx, float)
+                o[ax] += 1.0 if s > 0 else 0.0
+                u = np.zeros(3); u[(ax + 1) % 3] = 1
+                w = np.zeros(3); w[(ax + 2) % 3] = 1
+                quads.append([o, o + u, o + u + w, o + w])
+                nrm = np.zeros(3); nrm[ax] = s
+                normals.append(nrm)
+    q = np.array(quads)  # (Q,4,3)
+    nq = np.array(normals)
+    tris = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]])
+    nt = np.concatenate([nq, nq])
+    cr = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    flip = np.einsum("ij,ij->i", cr, nt) < 0
+    tris[flip] = tris[flip][:, ::-1]
+    verts, inv = np.unique(tris.reshape(-1, 3), axis=0, return_inverse=True)
+    faces = inv.reshape(-1, 3).astype(np.int64)
+    return verts * np.asarray(spacing) + np.asarray(origin), faces
+
+
+L_VOXELS = np.zeros((2, 2, 1), bool)
+L_VOXELS[0, 0, 0] = L_VOXELS[1, 0, 0] = L_VOXELS[0, 1, 0] = True
+
+
+def test_sphere_grid():
+    v, f = icosphere(3, 1.0)
+    g = np.linspace(-1.4, 1.4, 15)
+    pts = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    r = np.linalg.norm(pts, axis=1)
+    pts = pts[np.abs(r - 1.0) > 0.02]  # mesh is inscribed: skip the thin ambiguous band
+    inside = points_inside_mesh(pts, v, f)
+    assert inside.dtype == np.bool_ and inside.shape == (len(pts),)
+    np.testing.assert_array_equal(inside, np.linalg.norm(pts, axis=1) < 1.0)
+    assert winding_number(np.zeros(3), v, f) == pytest.approx(1.0, abs=1e-12)
+    assert winding_number(np.array([3.0, 0.1, 0.2]), v, f) == pytest.approx(0.0, abs=1e-12)
+    assert winding_number(np.zeros(3), v, f[:, ::-1]) == pytest.approx(-1.0, abs=1e-12)
+
+
+def test_l_shape_grid():
+    v, f = voxel_mesh(L_VOXELS)
+    g = np.arange(-0.375, 2.5, 0.25)  # never on a face (faces at integers)
+    gz = np.arange(-0.375, 1.5, 0.25)
+    pts = np.stack(np.meshgrid(g, g, gz, indexing="ij"), axis=-1).reshape(-1, 3)
+    idx = np.floor(pts).astype(int)
+    ok = np.all((idx >= 0) & (idx < L_VOXELS.shape), axis=1)
+    expected = np.zeros(len(pts), bool)
+    expected[ok] = L_VOXELS[tuple(idx[ok].T)]
+    assert expected.any() and (~expected).any()
+    np.testing.assert_array_equal(points_inside_mesh(pts, v, f), expected)
+    # the notch corner (1.5, 1.5, .5) is inside the bounding box but outside the L
+    assert not points_inside_mesh(np.array([[1.5, 1.5, 0.5]]), v, f)[0]
+
+
+def test_point_triangle_distance():
+    rng = np.random.default_rng(7)
+    u, w = np.meshgrid(np.linspace(0, 1, 301), np.linspace(0, 1, 301))
+    m = u + w <= 1.0
+    u, w = u[m], w[m]
+    for _ in range(30):
+        a, b, c = rng.normal(size=(3, 3))
+        p = rng.normal(size=3) * 2
+        samples = a + u[:, None] * (b - a) + w[:, None] * (c - a)
+        brute = np.min(np.linalg.norm(samples - p, axis=1))
+        d = point_triangle_distance(p, a, b, c)
+        assert d <= brute + 1e-12
+        assert brute - d < 2e-2 * max(1.0, np.linalg.norm(b - a) + np.linalg.norm(c - a))
+    a, b, c = np.eye(3)
+    assert point_triangle_distance(np.zeros(3), a, b, c) == pytest.approx(1 / np.sqrt(3))
+    assert point_triangle_distance(np.array([2.0, 0, 0]), a, b, c) == pytest.approx(1.0)
+    assert point_triangle_distance(np.array([1.0, 1.0, -1.0]), a, b, c) == pytest.approx(
+        np.linalg.norm([1.0, 1.0, -1.0] - np.array([0.5, 0.5, 0.0]))
+    )
+
+
+def test_safe_radius():
+    v, f = icosphere(3, 2.0)
+    r = safe_radius(v, f, np.zeros(3))
+    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    plane_dist = np.min(np.einsum("ij,ij->i", n, v[f[:, 0]]))  # origin projects inside faces
+    assert r == pytest.approx(plane_dist, rel=1e-12)
+    assert safe_radius(v, f, np.array([5.0, 0, 0])) == -1.0
+
+
+@pytest.mark.parametrize("case", ["ellipsoid", "l_shape", "l_shape_bad_centroid", "far_centroid"])
+def test_count_outside_matches_brute_force(case):
+    rng = np.random.default_rng(3)
+    if case == "ellipsoid":
+        v, f = icosphere(3, 1.0)
+        v = v * [1.3, 1.0, 0.7] * (1 + 0.05 * np.sin(5 * v[:, :1]))
+        centroid = np.zeros(3)
+        pts = rng.uniform(-1.5, 1.5, size=(3000, 3))
+    else:
+        v, f = voxel_mesh(L_VOXELS)
+        pts = rng.uniform(-0.3, 2.3, size=(3000, 3))
+        centroid = {"l_shape": np.array([5 / 6, 5 / 6, 0.5]),
+                    "l_shape_bad_centroid": np.array([1.5, 1.5, 0.5]),  # in the notch
+                    "far_centroid": np.array([10.0, -3.0, 2.0])}[case]
+    brute = ~points_inside_mesh(pts, v, f)
+    idx = outside_indices(pts, v, f, centroid)
+    assert idx.dtype == np.int64
+    np.testing.assert_array_equal(idx, np.nonzero(brute)[0])
+    n = count_outside(pts, v, f, centroid)
+    assert isinstance(n, int) and n == int(brute.sum())
+    assert 0 < n < len(pts)
+
+
+def _shell(rng, n, r0, r1):
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    r = (r0**3 + rng.random(n) * (r1**3 - r0**3)) ** (1 / 3)
+    return d * r[:, None]
+
+
+def _best_ms(fn, repeat=7):
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return min(ts) * 1e3
+
+
+def test_timing_report():
+    """6000 points (1500 in the outer 7 um) vs a 5120-triangle sphere, one thread."""
+    rng = np.random.default_rng(0)
+    radius = 75e-6
+    v, f = icosphere(4, radius)
+    pts = np.vstack([_shell(rng, 4500, 0.0, 68e-6), _shell(rng, 1500, 68e-6, radius)])
+    leaked = pts.copy()
+    leaked[-60:] *= 1.01 * radius / np.linalg.norm(leaked[-60:], axis=1)[:, None]  # 1 % leaked
+    c = np.zeros(3)
+    old = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        res = {}
+        for name, p in (("nominal", pts), ("leaked", leaked)):
+            res[name] = (count_outside(p, v, f, c), _best_ms(lambda: count_outside(p, v, f, c)))
+        ms_brute = _best_ms(lambda: points_inside_mesh(pts[4500:], v, f), repeat=2)
+    finally:
+        numba.set_num_threads(old)
+    brute = ~points_inside_mesh(leaked, v, f)
+    assert res["leaked"][0] == int(brute.sum()) >= 60
+    assert res["nominal"][0] == int((~points_inside_mesh(pts, v, f)).sum())
+    print(f"\ncount_outside, 6000 pts / {len(f)} tris, 1 thread (goal < 20 ms): "
+          f"nominal {res['nominal'][1]:.2f} ms ({res['nominal'][0]} outside), "
+          f"1 % leaked {res['leaked'][1]:.2f} ms ({res['leaked'][0]} outside); "
+          f"winding test of all 1500 shell pts: {ms_brute:.1f} ms "
+          f"({ms_brute * 1e6 / (1500 * len(f)):.1f} ns per point-triangle)")
