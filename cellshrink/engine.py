@@ -96,7 +96,7 @@ def fresh_layout_mass(params: ModelParams) -> float:
 
 def _fluid_lattice(params: ModelParams) -> np.ndarray:
     d = params.derived
-    outer = d.radius - params.contact.standoff * params.contact.r0_factor * d.spacing
+    outer = d.radius - params.resolution.layout_gap * d.spacing
     return fluid_shell_lattice(outer, d.spacing, seed=params.numerics.seed)
 
 

@@ -48,7 +48,7 @@ class WallSpec:
 class ContactSpec:
     r0_factor: float = 1.0
     rc_factor: float = 1.5
-    standoff: float = 0.8
+    standoff: float = 0.7
     attraction_ratio: float = 0.1
 
 
@@ -58,6 +58,7 @@ class ResolutionSpec:
     fluid_spacing_m: float = 0.0
     fluid_spacing_factor: float = 1.15
     smoothing_eta: float = 1.3
+    layout_gap: float = 0.54
 
 
 @dataclass(frozen=True)
@@ -91,7 +92,7 @@ class DryingSpec:
 class SteadySpec:
     window_tau: float = 1.0
     min_window_s: float = 10e-6
-    tol_mass: float = 5e-4
+    tol_mass: float = 1e-3
     tol_volume: float = 5e-4
     tol_pressure: float = 5e-3
     tol_target: float = 5e-3
@@ -133,6 +134,7 @@ BOUNDS: dict[tuple[str, str], tuple[float | None, bool, float | None, bool]] = {
     ("resolution", "fluid_spacing_m"): (0.0, False, None, False),
     ("resolution", "fluid_spacing_factor"): (0.0, True, None, False),
     ("resolution", "smoothing_eta"): (1.0, False, 2.5, False),
+    ("resolution", "layout_gap"): (0.3, False, 1.5, False),
     ("numerics", "cfl_acoustic"): (0.0, True, 1.0, False),
     ("numerics", "cfl_viscous"): (0.0, True, 1.0, False),
     ("numerics", "cfl_force"): (0.0, True, 1.0, False),

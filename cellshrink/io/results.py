@@ -1,0 +1,231 @@
+"""Result files of a sweep: per-state ``result.json`` / ``failed.json``, ``metrics.csv``, checkpoints.
+
+All writes are atomic (temp file + rename), so a reader sees either the old or the new file.
+JSON holds non-finite floats as ``null``; CSV floats are written with ``repr`` (full precision).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+from .atomic import atomic_write_text, atomic_writer
+from .vtk import ParticleFrame, write_pvd, write_vtp, write_vtu
+
+__all__ = ["write_pvd", "write_snapshot", "snapshot_frame", "write_json", "read_json", "read_result",
+           "write_checkpoint", "read_checkpoint", "read_pvd", "metrics_rows", "write_metrics_csv",
+           "read_metrics_csv"]
+
+RESULT_FILE = "result.json"
+FAILED_FILE = "failed.json"
+CHECKPOINT_FILE = "checkpoint.npz"
+METRICS_FILE = "metrics.csv"
+CHECKPOINT_HASH_KEY = "cellshrink_config_hash"
+
+# metrics.csv: (column, source) — source is 'metrics', 'stats', 'result' or 'derived'
+METRIC_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("state_index", "result"),
+    ("state_nominal", "result"),
+    ("x_over_x0", "derived"),
+    ("converged", "result"),
+    ("status", "result"),
+    ("steps", "stats"),
+    ("sim_time_s", "stats"),
+    ("wall_time_s", "stats"),
+    ("fluid_mass_kg", "metrics"),
+    ("turgor_pa", "metrics"),
+    ("turgor_target_pa", "metrics"),
+    ("pressure_interior_pa", "metrics"),
+    ("volume_m3", "metrics"),
+    ("surface_area_m2", "metrics"),
+    ("section_area_m2", "metrics"),
+    ("section_perimeter_m", "metrics"),
+    ("diameter_eq_m", "metrics"),
+    ("section_diameter_eq_m", "metrics"),
+    ("feret_m", "metrics"),
+    ("sphericity", "metrics"),
+    ("roundness", "metrics"),
+    ("area_surface_norm", "derived"),
+    ("area_section_norm", "derived"),
+    ("diameter_norm", "derived"),
+    ("perimeter_norm", "derived"),
+    ("n_fluid", "stats"),
+    ("n_wall", "stats"),
+    ("particle_steps_per_s", "stats"),
+    ("dt_s", "stats"),
+    ("dt_limiter", "stats"),
+)
+# *_norm column -> metric divided by the fresh state's value
+NORMALISED = {
+    "area_surface_norm": "surface_area_m2",
+    "area_section_norm": "section_area_m2",
+    "diameter_norm": "diameter_eq_m",
+    "perimeter_norm": "section_perimeter_m",
+}
+
+
+def to_jsonable(value: Any) -> Any:
+    """Plain JSON types: numpy scalars/arrays → Python, non-finite floats → None."""
+    if isinstance(value, Mapping):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_json(path: Path, data: Mapping[str, Any]) -> None:
+    """Atomically write ``data`` as indented JSON."""
+    atomic_write_text(path, json.dumps(to_jsonable(data), indent=2, allow_nan=False) + "\n")
+
+
+def read_json(path: Path) -> dict[str, Any]:
+    return json.loads(Path(path).read_text(encoding="utf-8"))
+
+
+def read_result(state_dir: Path) -> dict[str, Any] | None:
+    """The state's result.json, or None if it is absent or unreadable (unfinished)."""
+    try:
+        return read_json(Path(state_dir) / RESULT_FILE)
+    except (OSError, ValueError):
+        return None
+
+
+# ----------------------------------------------------------------------------- checkpoints
+def write_checkpoint(path: Path, arrays: Mapping[str, np.ndarray], config_hash: str) -> None:
+    """Atomically save engine checkpoint arrays plus the config hash they belong to."""
+    with atomic_writer(path, "wb") as fh:
+        np.savez(fh, **arrays, **{CHECKPOINT_HASH_KEY: np.array(config_hash)})
+
+
+def read_checkpoint(path: Path, config_hash: str) -> dict[str, np.ndarray] | None:
+    """The checkpoint arrays if the file exists, loads and matches ``config_hash``; else None."""
+    try:
+        with np.load(path) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError, EOFError):
+        return None
+    if str(arrays.pop(CHECKPOINT_HASH_KEY, "")) != config_hash:
+        return None
+    return arrays
+
+
+# ----------------------------------------------------------------------------- particle dumps
+def snapshot_frame(snapshot) -> ParticleFrame:
+    """A :class:`ParticleFrame` of an engine Snapshot with the dump arrays of the output layout."""
+    velocity = np.asarray(snapshot.velocities, dtype=np.float64)
+    return ParticleFrame(
+        points=snapshot.positions,
+        point_data={
+            "type": np.asarray(snapshot.types, dtype=np.int32),
+            "id": np.asarray(snapshot.ids, dtype=np.int64),
+            "mass": np.asarray(snapshot.masses, dtype=np.float64),
+            "density": np.asarray(snapshot.densities, dtype=np.float64),
+            "pressure": np.asarray(snapshot.pressures, dtype=np.float64),
+            "velocity": velocity,
+            "speed": np.linalg.norm(velocity, axis=1),
+        },
+        triangles=snapshot.triangles,
+        time=float(snapshot.time),
+    )
+
+
+def write_snapshot(directory: Path, stem: str, snapshot) -> None:
+    """Write ``<stem>.vtu`` (particles + wall triangles) and ``<stem>.vtp`` (particles) atomically."""
+    frame = snapshot_frame(snapshot)
+    write_vtu(Path(directory) / f"{stem}.vtu", frame)
+    write_vtp(Path(directory) / f"{stem}.vtp", frame)
+
+
+# ----------------------------------------------------------------------------- pvd
+def read_pvd(path: Path) -> list[tuple[float, str]]:
+    """(time, file) entries of a ParaView collection; [] if missing or unreadable."""
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError):
+        return []
+    return [(float(ds.get("timestep", "0")), ds.get("file", "")) for ds in root.iter("DataSet")]
+
+
+# ----------------------------------------------------------------------------- metrics.csv
+def metrics_rows(results: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """One row per result (sorted by state_index), normalised by the fresh (nominal 1.0) state.
+
+    Raises ValueError if the fresh state is not among ``results``.
+    """
+    results = sorted(results, key=lambda r: r["state_index"])
+    fresh = next((r for r in results if float(r["state_nominal"]) == 1.0), None)
+    if fresh is None:
+        raise ValueError("the fresh state (nominal 1.0) has no result; it is needed to normalise the others")
+
+    def number(value: Any) -> Any:
+        return math.nan if value is None else value
+
+    fresh_metrics = {k: number(v) for k, v in fresh["metrics"].items()}
+    rows = []
+    for result in results:
+        metrics = {k: number(v) for k, v in result["metrics"].items()}
+        stats = {k: number(v) for k, v in result["stats"].items()}
+        row: dict[str, Any] = {}
+        for column, source in METRIC_COLUMNS:
+            if source == "result":
+                row[column] = result.get(column)
+            elif source == "stats":
+                row[column] = stats.get(column, math.nan)
+            elif source == "metrics":
+                row[column] = metrics.get(column, math.nan)
+        row["x_over_x0"] = _ratio(metrics.get("fluid_mass_kg"), fresh_metrics.get("fluid_mass_kg"))
+        for column, metric in NORMALISED.items():
+            row[column] = _ratio(metrics.get(metric), fresh_metrics.get(metric))
+        rows.append(row)
+    return rows
+
+
+def _ratio(value, reference) -> float:
+    try:
+        return float(value) / float(reference)
+    except (TypeError, ValueError, ZeroDivisionError):
+        return math.nan
+
+
+def _cell(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if value is None:
+        return ""
+    return str(value)
+
+
+def write_metrics_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    """Atomically write ``rows`` (from :func:`metrics_rows`) with full-precision floats."""
+    columns = [name for name, _ in METRIC_COLUMNS]
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow([_cell(row.get(c)) for c in columns])
+    atomic_write_text(path, buffer.getvalue())
+
+
+def read_metrics_csv(path: Path):
+    """metrics.csv as a pandas DataFrame (converged parsed as bool)."""
+    import pandas as pd
+
+    frame = pd.read_csv(path)
+    if "converged" in frame:
+        frame["converged"] = frame["converged"].astype(str).str.lower() == "true"
+    return frame

@@ -1,0 +1,110 @@
+"""SLURM job scripts for a sweep: one array task per state, then a dependent merge job."""
+
+from __future__ import annotations
+
+import re
+import shlex
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from .config import RunConfig
+
+ARRAY_SCRIPT = "cellshrink.sbatch"
+MERGE_SCRIPT = "merge.sbatch"
+_TIME = re.compile(r"^(\d+-)?\d{1,3}(:\d{2}){0,2}$")
+
+
+@dataclass(frozen=True)
+class SlurmOptions:
+    partition: str | None = None
+    time: str | None = None  # HH:MM:SS (or D-HH:MM:SS)
+    cpus_per_task: int | None = None  # default: output.threads_per_worker
+    mem: str | None = None  # e.g. 4G
+
+
+def check_options(options: SlurmOptions) -> None:
+    """ValueError (one line) for options sbatch would reject."""
+    if options.time is not None and not _TIME.match(options.time):
+        raise ValueError(f"--time {options.time!r}: expected HH:MM:SS or D-HH:MM:SS")
+    if options.cpus_per_task is not None and options.cpus_per_task < 1:
+        raise ValueError(f"--cpus-per-task {options.cpus_per_task}: must be >= 1")
+    if options.mem is not None and not re.match(r"^\d+[KMGT]?B?$", options.mem, re.I):
+        raise ValueError(f"--mem {options.mem!r}: expected a size such as 4G or 4000M")
+
+
+def _header(job_name: str, log_dir: Path, options: SlurmOptions, cpus: int) -> list[str]:
+    lines = ["#!/bin/bash", f"#SBATCH --job-name={job_name}", f"#SBATCH --output={log_dir}/%A_%a.out",
+             f"#SBATCH --cpus-per-task={cpus}", "#SBATCH --ntasks=1"]
+    if options.partition:
+        lines.append(f"#SBATCH --partition={options.partition}")
+    if options.time:
+        lines.append(f"#SBATCH --time={options.time}")
+    if options.mem:
+        lines.append(f"#SBATCH --mem={options.mem}")
+    return lines
+
+
+def _environment(threads: int) -> list[str]:
+    bin_dir = Path(sys.executable).parent
+    return [
+        "set -euo pipefail",
+        f"export PATH={shlex.quote(str(bin_dir))}:$PATH  # the environment cellshrink was installed in",
+        f"export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1",
+    ]
+
+
+def write_scripts(run_config: RunConfig, config_path: Path, out_dir: Path,
+                  options: SlurmOptions) -> tuple[Path, Path]:
+    """Write ``cellshrink.sbatch`` (array 0..n-1) and ``merge.sbatch`` into ``out_dir``."""
+    out_dir = Path(out_dir).resolve()
+    config_path = Path(config_path).resolve()
+    log_dir = out_dir / "logs"
+    log_dir.mkdir(parents=True, exist_ok=True)
+    threads = run_config.output.threads_per_worker
+    cpus = options.cpus_per_task or threads
+    stem = config_path.stem
+    n = len(run_config.states)
+
+    overrides = list(run_config.overrides)
+    run = ["cellshrink", "run", str(config_path), "--out", str(out_dir)]
+    for text in overrides:
+        run += ["--set", text]
+    run_line = " ".join(shlex.quote(a) for a in run) + " --index $SLURM_ARRAY_TASK_ID"
+
+    array = _header(f"cellshrink-{stem}", log_dir, options, cpus)
+    array.insert(2, f"#SBATCH --array=0-{n - 1}")
+    array += [""] + _environment(threads) + [
+        f"# state $SLURM_ARRAY_TASK_ID of {n}: " + ", ".join(f"{i}={x:g}" for i, x in enumerate(run_config.states)),
+        run_line, ""]
+    merge = _header(f"cellshrink-{stem}-merge", log_dir, SlurmOptions(partition=options.partition,
+                                                                       time="00:10:00"), 1)
+    merge = [line.replace("%A_%a.out", "%j_merge.out") for line in merge]
+    merge += [""] + _environment(1) + [" ".join(shlex.quote(a) for a in ["cellshrink", "merge", str(out_dir)]), ""]
+
+    array_path, merge_path = out_dir / ARRAY_SCRIPT, out_dir / MERGE_SCRIPT
+    array_path.write_text("\n".join(array), encoding="utf-8")
+    merge_path.write_text("\n".join(merge), encoding="utf-8")
+    return array_path, merge_path
+
+
+class SubmitError(RuntimeError):
+    """sbatch is missing or refused a script."""
+
+
+def _sbatch(args: list[str]) -> str:
+    try:
+        done = subprocess.run(["sbatch", "--parsable", *args], capture_output=True, text=True, check=False)
+    except FileNotFoundError:
+        raise SubmitError("sbatch not found; is this a SLURM login node?") from None
+    if done.returncode != 0:
+        raise SubmitError(f"sbatch {' '.join(args)} failed: {done.stderr.strip() or done.stdout.strip()}")
+    return done.stdout.strip().split(";")[0]  # "<jobid>[;cluster]"
+
+
+def submit(array_path: Path, merge_path: Path) -> tuple[str, str]:
+    """Submit the array, then the merge with ``afterany`` on it; return both job ids."""
+    array_id = _sbatch([str(array_path)])
+    merge_id = _sbatch([f"--dependency=afterany:{array_id}", str(merge_path)])
+    return array_id, merge_id

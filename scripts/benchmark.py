@@ -1,0 +1,141 @@
+#!/usr/bin/env python3
+"""Benchmark the cell engine: particle-steps/s, pair evaluations/s, Δt and its limiter, and the
+time to steady state of a fresh apple cell, at several resolutions and numba thread counts.
+
+Each case runs in its own process (numba's thread count is fixed per process) and prints one
+JSON line; the collected table is written to --output (default benchmark.json).
+
+  python scripts/benchmark.py                       # 3 resolutions x 1 and 2 threads, 300 steps each
+  python scripts/benchmark.py --steady              # also time one default state to steady state
+  python scripts/benchmark.py --cases 4:1 --steps 500
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+# wall subdivisions -> (label); the fluid spacing follows the wall (resolution.fluid_spacing_factor)
+RESOLUTIONS = {3: "~1.3k", 4: "~8.5k", 5: "~58k"}
+DEFAULT_CASES = ["3:1", "3:2", "4:1", "4:2", "5:1", "5:2"]
+
+
+def run_case(subdivisions: int, threads: int, steps: int, steady: bool, fluid_spacing_factor: float | None) -> dict:
+    """Time ``steps`` steps of a fresh apple cell (after a warm-up), in this process."""
+    import numba
+
+    numba.set_num_threads(threads)
+    from cellshrink.engine import CellSimulation, run_state
+    from cellshrink.params import ModelParams
+
+    resolution = {"wall_subdivisions": subdivisions}
+    if fluid_spacing_factor:
+        resolution["fluid_spacing_factor"] = fluid_spacing_factor
+    params = ModelParams.for_food("apple", resolution=resolution)
+    sim = CellSimulation.from_params(params, 1.0)
+    for _ in range(20):  # JIT compile and warm caches
+        sim.step()
+    n = sim.x.shape[0]
+    pairs0, rebuilds0 = sim.pair_evaluations, sim.rebuilds
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        sim.step()
+    wall = time.perf_counter() - t0
+    out = {
+        "wall_subdivisions": subdivisions,
+        "threads": threads,
+        "n_fluid": sim.n_fluid,
+        "n_wall": sim.n_wall,
+        "n_particles": n,
+        "steps": steps,
+        "wall_time_s": wall,
+        "time_per_step_s": wall / steps,
+        "particle_steps_per_s": n * steps / wall,
+        "particle_steps_per_s_per_thread": n * steps / wall / threads,
+        "pair_evaluations_per_s": (sim.pair_evaluations - pairs0) / wall,
+        "mean_neighbours": float(sim.nl_start[-1]) / n,
+        "rebuilds_per_100_steps": 100.0 * (sim.rebuilds - rebuilds0) / steps,
+        "dt_s": sim.dt,
+        "dt_limiter": sim.limiter,
+    }
+    if steady:
+        result = run_state(params, 1.0)
+        out.update(steady_converged=result.converged, steady_steps=result.stats["steps"],
+                   steady_sim_time_s=result.stats["sim_time_s"], steady_wall_time_s=result.stats["wall_time_s"],
+                   steady_particle_steps_per_s=result.stats["particle_steps_per_s"])
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--cases", default=",".join(DEFAULT_CASES),
+                    help="comma list of SUBDIVISIONS:THREADS (default %(default)s)")
+    ap.add_argument("--steps", type=int, default=300, help="timed steps per case")
+    ap.add_argument("--steady", action="store_true",
+                    help="also run one fresh state to steady state for each case with subdivisions 4")
+    ap.add_argument("--output", type=Path, default=Path("benchmark.json"))
+    ap.add_argument("--one", help=argparse.SUPPRESS)  # internal: run a single case in this process
+    ap.add_argument("--fluid-spacing-factor", type=float, default=None)
+    args = ap.parse_args()
+
+    if args.one:
+        sub, thr, steady = args.one.split(":")
+        print(json.dumps(run_case(int(sub), int(thr), args.steps, steady == "1", args.fluid_spacing_factor)))
+        return 0
+
+    rows = []
+    for case in args.cases.split(","):
+        sub, thr = (int(v) for v in case.split(":"))
+        steady = "1" if (args.steady and sub == 4) else "0"
+        cmd = [sys.executable, __file__, "--one", f"{sub}:{thr}:{steady}", "--steps", str(args.steps)]
+        if args.fluid_spacing_factor:
+            cmd += ["--fluid-spacing-factor", str(args.fluid_spacing_factor)]
+        env = dict(os.environ, NUMBA_NUM_THREADS=str(max(thr, 1)))
+        proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+        if proc.returncode != 0:
+            print(proc.stderr, file=sys.stderr)
+            return proc.returncode
+        row = json.loads(proc.stdout.strip().splitlines()[-1])
+        rows.append(row)
+        line = (f"n={row['wall_subdivisions']} N={row['n_particles']:>6} threads={row['threads']} "
+                f"{row['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s "
+                f"({row['particle_steps_per_s_per_thread'] / 1e6:.3f} M/thread), "
+                f"{row['pair_evaluations_per_s'] / 1e6:.1f} M pairs/s, {row['time_per_step_s'] * 1e3:.2f} ms/step, "
+                f"neighbours {row['mean_neighbours']:.1f}, dt {row['dt_s']:.3g} s [{row['dt_limiter']}]")
+        if "steady_wall_time_s" in row:
+            line += (f"; steady state {'converged' if row['steady_converged'] else 'NOT converged'} in "
+                     f"{row['steady_steps']} steps, {row['steady_wall_time_s']:.0f} s wall")
+        print(line, flush=True)
+
+    # cost per step against particle count (linear scaling check)
+    by_threads: dict[int, list] = {}
+    for r in rows:
+        by_threads.setdefault(r["threads"], []).append(r)
+    scaling = {}
+    for thr, rs in by_threads.items():
+        rs.sort(key=lambda r: r["n_particles"])
+        for a, b in zip(rs, rs[1:]):
+            ratio_t = b["time_per_step_s"] / a["time_per_step_s"]
+            ratio_n = b["n_particles"] / a["n_particles"]
+            scaling[f"{thr}t:{a['n_particles']}->{b['n_particles']}"] = {
+                "time_ratio": ratio_t, "particle_ratio": ratio_n, "cost_per_particle_ratio": ratio_t / ratio_n}
+            print(f"threads={thr}: N x{ratio_n:.2f} -> step time x{ratio_t:.2f} "
+                  f"(per-particle cost x{ratio_t / ratio_n:.2f})")
+    report = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
+                          "python": platform.python_version()},
+              "cases": rows, "scaling": scaling}
+    tmp = args.output.with_name("." + args.output.name + ".tmp")
+    tmp.write_text(json.dumps(report, indent=2))
+    os.replace(tmp, args.output)
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
