@@ -38,9 +38,12 @@ def _load(config: Path, overrides: list[str] | None) -> RunConfig:
 
 def _parse_states(text: str) -> list[float]:
     try:
-        return [float(x) for x in text.split(",") if x.strip()]
+        values = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
         raise _error(f"--states {text!r}: expected comma-separated numbers, e.g. 1.0,0.5") from None
+    if not values:
+        raise _error(f"--states {text!r}: no states given; expected comma-separated numbers, e.g. 1.0,0.5")
+    return values
 
 
 @app.command()
@@ -76,12 +79,12 @@ def run(
     except ValueError as err:
         raise _error(str(err)) from None
     if not indices:
-        raise _error("no states selected")
+        raise _error("--index/--states: no states selected")
     out_dir = out if out is not None else Path("runs") / config.stem
     try:
         sweep.prepare_output(run_config, out_dir)
     except OSError as err:
-        raise _error(f"{out_dir}: cannot create output folder: {err.strerror}") from None
+        raise _error(f"--out {out_dir}: cannot create the output folder: {err.strerror or err}") from None
 
     cases = [c for c in sweep.expand_states(run_config) if c.index in indices]
     display = sweep.ProgressDisplay(cases)
@@ -93,20 +96,34 @@ def run(
 
     stopped = sweep.stop_exit_code()
     if stopped is not None:
-        display.message(f"interrupted: checkpoints written in {out_dir}; rerun the same command to resume")
+        left = [o for o in outcomes if o.status == "interrupted"]
+        done = len(outcomes) - len(left)
+        names = ", ".join(o.state_dir.name for o in left) or "none"
+        typer.echo(f"interrupted by {_signal_name(stopped)}: {done} of {len(outcomes)} state(s) finished; "
+                   f"left unfinished: {names} (checkpoints in {out_dir}/states); rerun the same command to resume",
+                   err=True)
         raise typer.Exit(stopped)
     n_skipped = sum(o.status == "skipped" for o in outcomes)
     failed = [o for o in outcomes if not o.ok]
     display.message(f"{len(outcomes)} state(s): {len(outcomes) - len(failed)} converged"
                     + (f" ({n_skipped} skipped, already done)" if n_skipped else "")
                     + (f", {len(failed)} failed or not converged" if failed else "") + f"; output in {out_dir}")
-    if index is None and states is None:
+    if len(indices) == len(run_config.states):  # the run covered the whole sweep
         try:
             report = sweep.merge_results(out_dir, run_config)
             display.message(f"wrote {report.path} ({len(report.merged)} state(s))")
         except sweep.MergeError as err:
             typer.echo(f"merge: {err}", err=True)
     raise typer.Exit(EXIT_FAILED if failed else EXIT_OK)
+
+
+def _signal_name(exit_code: int) -> str:
+    import signal
+
+    try:
+        return signal.Signals(exit_code - 128).name
+    except ValueError:
+        return f"signal {exit_code - 128}"
 
 
 @app.command("list")
@@ -124,14 +141,14 @@ def list_states(config: Path = ConfigArg, overrides: Optional[List[str]] = SetOp
 @app.command()
 def validate(config: Path = ConfigArg, overrides: Optional[List[str]] = SetOpt) -> None:
     """Check a config and print its particle counts, time step and estimated cost."""
-    from .engine import CellSimulation, _fluid_lattice, state_targets
+    from .engine import CellSimulation, fluid_particle_count, state_targets
 
     run_config = _load(config, overrides)
     p = run_config.params
     d = p.derived
-    n_fluid = int(_fluid_lattice(p).shape[0])
-    n_total = n_fluid + d.n_wall
     try:
+        n_fluid = fluid_particle_count(p)
+        n_total = n_fluid + d.n_wall
         sim = CellSimulation.from_params(p, 1.0)
     except Exception as err:  # the config passed validation but the engine cannot lay it out
         raise _error(f"{config}: the fresh state cannot be set up: {err}") from None
@@ -172,11 +189,11 @@ def validate(config: Path = ConfigArg, overrides: Optional[List[str]] = SetOpt) 
 def merge(out_dir: Path = typer.Argument(..., help="A run folder (with config.resolved.toml).",
                                          show_default=False)) -> None:
     """Build DIR/metrics.csv from the finished states (exit 1 if any state is missing)."""
-    from .sweep import MergeError, merge_results
+    from .sweep import MergeError, NotARunFolder, merge_results
 
     try:
         report = merge_results(out_dir)
-    except ConfigError as err:
+    except (ConfigError, NotARunFolder) as err:
         raise _error(str(err)) from None
     except MergeError as err:
         raise _error(str(err), EXIT_FAILED) from None

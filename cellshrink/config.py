@@ -253,15 +253,67 @@ def _parse_output(raw: dict[str, Any], path) -> OutputOptions:
 _WHERE = re.compile(r"^([a-z_]+)\.([a-z_0-9]+): ")
 
 
+# keys named when a problem comes from a combination of values rather than one key
+_GUESS_KEYS = "cell.diameter_m/cell.turgor_fresh_pa/cell.wall_shear_modulus_pa/cell.wall_thickness_m"
+
+
 def _params_error(err: ValueError, path) -> ConfigError:
     """Turn a ModelParams ValueError ('section.key: ...') into a ConfigError with allowed values."""
     message = str(err)
+    if not re.match(r"^[a-z_]+(\.[a-z_0-9]+)?: ", message):
+        # raised by a derived quantity (e.g. the wall law cannot hold the turgor): name the inputs
+        message = f"{_GUESS_KEYS}: {message}"
     match = _WHERE.match(message)
     if match and "allowed:" not in message and "is not one of" not in message and match.group(1) in SCHEMA:
         allowed = allowed_values(match.group(1), match.group(2))
         if allowed:
             message += f"; allowed: {allowed}"
     return ConfigError(f"{_label(path)}: {message}")
+
+
+def _check_scales(params: ModelParams, path) -> None:
+    """Values each within its bounds can still combine into a cell that cannot be laid out or stepped
+    (e.g. a 1e-300 m diameter underflows the particle volume, a spacing wider than the cell leaves no
+    fluid): check the scales the engine divides by and name the keys that set them."""
+    p = params
+    d = p.derived
+    tiny = 1e-250  # well above underflow of the products the engine forms (x**3, x**2 / y)
+    outer = d.radius - p.resolution.layout_gap * d.spacing
+    if not (math.isfinite(outer) and outer > d.spacing):
+        raise _fail(path, "resolution.fluid_spacing_m", f"fluid spacing {d.spacing:.3g} m leaves no room for fluid "
+                    f"in a cell of diameter {p.cell.diameter_m:.3g} m (cell.diameter_m); lower "
+                    "resolution.fluid_spacing_m or resolution.fluid_spacing_factor")
+    f, n = p.fluid, p.numerics
+    sound = lambda: math.sqrt(f.modulus_pa / f.density_kg_m3)  # noqa: E731
+    rho_start = lambda: f.density_kg_m3 * (1.0 + p.cell.turgor_fresh_pa / f.modulus_pa)  # noqa: E731
+    scales = [
+        ("cell.diameter_m", "fluid particle volume (spacing^3)", lambda: d.spacing**3),
+        ("fluid.density_kg_m3", "fluid particle mass", lambda: f.density_kg_m3 * d.spacing**3),
+        ("fluid.modulus_pa", "fluid particle mass at the fresh turgor", lambda: rho_start() * d.spacing**3),
+        ("fluid.modulus_pa", "speed of sound sqrt(K/rho0)", sound),
+        ("wall.mass_fraction", "wall particle mass", lambda: d.wall_mass_total / d.n_wall),
+        ("numerics.cfl_acoustic", "acoustic time step", lambda: n.cfl_acoustic * d.h / sound()),
+        ("fluid.viscosity_pa_s", "viscous time step",
+         lambda: n.cfl_viscous * f.density_kg_m3 * d.h**2 / f.viscosity_pa_s),
+        ("wall.permeability_m_pa_s", "transfer time", lambda: d.transfer_time_fresh),
+    ]
+    evaluated = []
+    for key, what, compute in scales:
+        try:
+            value = float(compute())
+        except (ZeroDivisionError, OverflowError, ValueError):
+            value = math.nan
+        evaluated.append((key, what, value))
+    scales = evaluated
+    for key, what, value in scales:
+        if not (math.isfinite(value) and tiny < value < 1.0 / tiny):
+            raise _fail(path, key, f"the {what} is {value:.3g}, outside what the engine can represent; "
+                        "the value (or its combination with the others) is not physical",
+                        allowed_values(*key.split(".")))
+    for key in ("cfl_force", "cfl_spring", "cfl_contact"):
+        if getattr(p.numerics, key) < 1e-12:
+            raise _fail(path, f"numerics.{key}", f"{getattr(p.numerics, key)!r} would stall the time step",
+                        "a number in [1e-12, 1]")
 
 
 # ----------------------------------------------------------------------------- resolving
@@ -296,7 +348,8 @@ def resolve_data(data: dict[str, Any], path: Path | str | None = None,
     except ValueError as err:
         raise _params_error(err, path) from None
     except (TypeError, ZeroDivisionError, OverflowError) as err:  # defensive: odd values past validation
-        raise ConfigError(f"{_label(path)}: invalid parameters: {err}") from None
+        raise ConfigError(f"{_label(path)}: {_GUESS_KEYS}: invalid parameters: {err}") from None
+    _check_scales(params, path)
 
     states = _parse_states(data.get("sweep", {}).get("states", list(DEFAULT_STATES)), path)
     output = _parse_output(data.get("output", {}), path)

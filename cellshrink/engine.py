@@ -24,7 +24,7 @@ from .physics.containment import outside_indices
 from .physics.fluid import shepard_density
 from .physics.integrate import (advance_density, drift, fluid_volume, kick, nearest_wall_distance, step_limits,
                                 total_acceleration, wall_normal_load)
-from .physics.interactions import continuity_rates, pair_forces
+from .physics.interactions import continuity_rates, pair_forces, pressure_terms
 from .physics.kernel import KERNEL_IDS
 from .physics.neighbours import build_neighbour_list, max_displacement_sq
 from .physics.transfer import fluid_mass, moisture_mass_rate, scale_fluid_mass, turgor_mass_rate
@@ -89,14 +89,28 @@ class StateTargets:
 def fresh_layout_mass(params: ModelParams) -> float:
     """Fluid mass of the fresh layout, ρ0(1 + P_T0/K)Δ³·N_f (moisture-mode reference, §7)."""
     d = params.derived
-    n_fluid = _fluid_lattice(params).shape[0]
+    n_fluid = fluid_particle_count(params)
     return params.fluid.density_kg_m3 * (1.0 + params.cell.turgor_fresh_pa / params.fluid.modulus_pa) \
         * d.spacing**3 * n_fluid
 
 
-def _fluid_lattice(params: ModelParams) -> np.ndarray:
+def fluid_particle_count(params: ModelParams) -> int:
+    """Number of fluid particles of every state of these parameters (§3)."""
+    return int(_fluid_lattice(params).shape[0])
+
+
+def _fluid_lattice(params: ModelParams, pressure: float | None = None) -> np.ndarray:
+    """Fluid shells at the fresh size (D0, spacing Δ). The outer shell stands ``layout_gap``·Δ
+    inside the wall at the fresh turgor, shifted by the change of the contact stand-off (eq. C3)
+    when the state starts at another pressure."""
     d = params.derived
-    outer = d.radius - params.resolution.layout_gap * d.spacing
+    gap = params.resolution.layout_gap
+    if pressure is not None and pressure != params.cell.turgor_fresh_pa:
+        c = params.contact
+        shift = (theory.contact_standoff_ratio(pressure / params.cell.turgor_fresh_pa, c.standoff,
+                                               c.rc_factor, c.attraction_ratio) - c.standoff) * c.r0_factor
+        gap += shift
+    outer = d.radius - gap * d.spacing
     return fluid_shell_lattice(outer, d.spacing, seed=params.numerics.seed)
 
 
@@ -141,6 +155,7 @@ class CellSimulation:
         sim = cls(params, targets)
         sim._lay_out()
         sim._rebuild()
+        sim._continuity()
         sim._evaluate()
         sim.dt, sim.limiter = sim._next_dt()
         return sim
@@ -161,7 +176,9 @@ class CellSimulation:
         radius = d.radius if tg.start == "fresh" else spherical_estimate_radius(p, tg)
         scale = radius / d.radius
         spacing = d.spacing * scale
-        fluid = _fluid_lattice(p) * scale
+        start_pressure = p.cell.turgor_fresh_pa if tg.start == "fresh" else tg.turgor
+        # a state laid out at its own size keeps the fresh spacing/size ratio, so the same lattice scaled
+        fluid = _fluid_lattice(p, start_pressure) * scale
         fluid = fluid[spatial_order(fluid, 2.0 * p.resolution.smoothing_eta * spacing)]
         n_f, n_w = fluid.shape[0], unit.shape[0]
         self.n_fluid, self.n_wall = n_f, n_w
@@ -171,9 +188,6 @@ class CellSimulation:
         self.x[n_f:] = unit * radius
         self.v = np.zeros((n, 3))
         self.m = np.empty(n)
-        start_pressure = p.cell.turgor_fresh_pa if tg.start == "fresh" else tg.turgor
-        if tg.mode == "moisture" and tg.start != "fresh":
-            start_pressure = tg.turgor
         rho_start = p.fluid.density_kg_m3 * (1.0 + start_pressure / p.fluid.modulus_pa)
         self.m[:n_f] = rho_start * spacing**3
         self.m[n_f:] = d.wall_mass_total / n_w
@@ -190,6 +204,8 @@ class CellSimulation:
         self.kt_wall = np.zeros(n_w)
         self.normals = np.zeros((n_w, 3))
         self.rho_tmp = np.zeros(n_f)
+        self.p_over_rho2 = np.zeros(n_f)
+        self.inv_rho = np.zeros(n_f)
         self.t = 0.0
         self.step_count = 0
         self.mass_delivered = 0.0
@@ -199,6 +215,8 @@ class CellSimulation:
         self.pair_evaluations = 0
         self.limiter_counts = np.zeros(len(LIMITERS), dtype=np.int64)
         self.turgor = 0.0
+        # two-stage low-pass filter of the turgor seen by the transfer law (docs/model.md §7)
+        self.turgor_filtered = np.array([tg.turgor, tg.turgor])
         self._window = _SteadyWindow.new()
         self._kernel = KERNEL_IDS[p.numerics.kernel]
         self._diffusion = 0.0
@@ -233,7 +251,13 @@ class CellSimulation:
         """Neighbour list from the reference positions (so a restored run rebuilds the same list)."""
         self.nl_start, self.nl = build_neighbour_list(
             self.x_ref, self.is_wall, 2.0 * self.h + self.skin, self.rc + self.skin)[:2]
+        self.fpair = np.zeros(self.nl.shape[0])
         self.rebuilds += 1
+
+    def _continuity(self) -> None:
+        """dρ/dt at the current positions and velocities; fills the per-pair kernel factors."""
+        continuity_rates(self.x, self.v, self.m, self.rho, self.n_fluid, self.nl_start, self.nl, self.h,
+                         self._kernel, self._diffusion, self.drho, self.fpair)
 
     def _needs_rebuild(self) -> bool:
         disp = math.sqrt(max_displacement_sq(self.x, self.x_ref))
@@ -248,11 +272,12 @@ class CellSimulation:
         """All forces at the current positions, then the turgor P̄ (§7)."""
         p = self.params
         nf = self.n_fluid
-        pair_forces(self.x, self.v, self.m, self.rho, nf, self.nl_start, self.nl, self.h,
-                    self._kernel, p.fluid.density_kg_m3, p.fluid.modulus_pa, p.fluid.viscosity_pa_s,
-                    p.numerics.negative_pressure == "clamp", p.numerics.pressure_floor_pa,
-                    self.r0, self.rc, self.d_rep, self.d_att,
-                    self.acc_sph, self.fcontact, self.kcontact)
+        pressure_terms(self.rho, nf, p.fluid.density_kg_m3, p.fluid.modulus_pa,
+                       p.numerics.negative_pressure == "clamp", p.numerics.pressure_floor_pa,
+                       self.p_over_rho2, self.inv_rho)
+        pair_forces(self.x, self.v, self.m, nf, self.nl_start, self.nl, self.fpair, self.h,
+                    p.fluid.viscosity_pa_s, self.p_over_rho2, self.inv_rho,
+                    self.r0, self.rc, self.d_rep, self.d_att, self.acc_sph, self.fcontact, self.kcontact)
         gamma_explicit = p.wall.damping_n_s_m if p.wall.dashpot == "explicit" else 0.0
         wall_bond_forces(self.x, self.v, nf, self.bonds, self.l0, self.area0, self.inc_start, self.inc_bond,
                          self.inc_other, p.cell.wall_shear_modulus_pa * p.cell.wall_thickness_m,
@@ -303,8 +328,7 @@ class CellSimulation:
         if self._needs_rebuild():
             self._rebuild()
         # density advanced with the half-step velocities, like a position (symplectic, §8)
-        continuity_rates(self.x, self.v, self.m, self.rho, nf, self.nl_start, self.nl, self.h, self._kernel,
-                         self._diffusion, self.drho)
+        self._continuity()
         advance_density(self.rho, self.drho, nf, dt)
         self._transfer(dt)
         if p.numerics.density_correction == "shepard" and self.step_count % p.numerics.shepard_every == 0:
@@ -322,8 +346,12 @@ class CellSimulation:
         p = self.params
         mass = fluid_mass(self.m, self.n_fluid)
         if self.targets.mode == "turgor":
+            alpha = min(dt / (p.drying.turgor_filter * self.transfer_time()), 1.0)
+            f = self.turgor_filtered
+            f[0] += alpha * (self.turgor - f[0])
+            f[1] += alpha * (f[0] - f[1])
             rate = turgor_mass_rate(p.fluid.density_kg_m3, p.wall.permeability_m_pa_s, self.wall_area,
-                                    self.turgor, self.targets.turgor, p.drying.transfer_acceleration)
+                                    f[1], self.targets.turgor, p.drying.transfer_acceleration)
         else:
             rate = moisture_mass_rate(mass, self.targets.mass, self.moisture_time())
         dm = rate * dt
@@ -333,6 +361,12 @@ class CellSimulation:
     # ------------------------------------------------------------------ time scales
     def transfer_time(self) -> float:
         """τ_eff of the state at its spherical estimate: τ/a (turgor mode) or τ_m (moisture mode)."""
+        cached = getattr(self, "_transfer_time", None)
+        if cached is None:
+            cached = self._transfer_time = self._compute_transfer_time()
+        return cached
+
+    def _compute_transfer_time(self) -> float:
         if self.targets.mode == "moisture":
             return self.moisture_time()
         p = self.params
@@ -390,8 +424,10 @@ class CellSimulation:
         rest = p.derived.rest_radius * self.targets.contraction
         radius_eq = 0.5 * shape.diameter_eq
         c = p.cell
+        elastic_load = -float(np.einsum("ij,ij->", self.fbond, self.normals)) / self.wall_area
         out.update(
             fluid_mass_kg=fluid_mass(self.m, nf),
+            wall_elastic_load_pa=elastic_load,
             turgor_pa=self.turgor,
             turgor_target_pa=self.targets.turgor,
             wall_load_abs_pa=self.turgor_abs,
@@ -413,7 +449,7 @@ class CellSimulation:
 
     # ------------------------------------------------------------------ checkpoints
     _ARRAYS = ("x", "v", "m", "rho", "acc", "drho", "fcontact", "kcontact", "fbond", "kt_wall", "normals",
-               "l0", "area0", "x_ref", "limiter_counts")
+               "l0", "area0", "x_ref", "limiter_counts", "turgor_filtered")
     _SCALARS = ("t", "step_count", "dt", "h", "r0", "rc", "d_rep", "d_att", "skin", "turgor", "turgor_abs",
                 "volume", "wall_area", "mass_delivered", "mass_initial", "rebuilds", "pair_evaluations",
                 "v_max", "a_max", "v_rms", "kinetic_energy")

@@ -85,6 +85,7 @@ class DryingSpec:
     turgor_law: str = "linear"
     start: str = "estimate"
     transfer_acceleration: float = 4.0
+    turgor_filter: float = 0.125
     moisture_time_s: float = 0.0
 
 
@@ -147,6 +148,7 @@ BOUNDS: dict[tuple[str, str], tuple[float | None, bool, float | None, bool]] = {
     ("numerics", "seed"): (0, False, None, False),
     ("drying", "transfer_acceleration"): (0.0, True, 1000.0, False),
     ("drying", "moisture_time_s"): (0.0, False, None, False),
+    ("drying", "turgor_filter"): (0.0, True, 1.0, False),
     ("steady", "window_tau"): (0.0, True, None, False),
     ("steady", "min_window_s"): (0.0, False, None, False),
     ("steady", "tol_mass"): (0.0, True, 1.0, False),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -35,8 +36,10 @@ def check_options(options: SlurmOptions) -> None:
 
 
 def _header(job_name: str, log_dir: Path, options: SlurmOptions, cpus: int) -> list[str]:
+    # --chdir: the job must not depend on the submitter's working folder, which may not exist
+    # on the compute node (the output folder has to be on shared storage anyway).
     lines = ["#!/bin/bash", f"#SBATCH --job-name={job_name}", f"#SBATCH --output={log_dir}/%A_%a.out",
-             f"#SBATCH --cpus-per-task={cpus}", "#SBATCH --ntasks=1"]
+             f"#SBATCH --chdir={log_dir.parent}", f"#SBATCH --cpus-per-task={cpus}", "#SBATCH --ntasks=1"]
     if options.partition:
         lines.append(f"#SBATCH --partition={options.partition}")
     if options.time:
@@ -46,12 +49,31 @@ def _header(job_name: str, log_dir: Path, options: SlurmOptions, cpus: int) -> l
     return lines
 
 
+def _entry_point_dirs() -> list[Path]:
+    """Folders to put first on the job's PATH: this Python's bin folder (a venv, conda or pyenv
+    environment), then the folder of the ``cellshrink`` script on PATH if it is elsewhere
+    (e.g. ``pip install --user`` puts it in ~/.local/bin)."""
+    dirs = [Path(sys.executable).parent]
+    found = shutil.which("cellshrink")
+    if found and not (dirs[0] / "cellshrink").exists():
+        dirs.append(Path(found).resolve().parent)
+    return list(dict.fromkeys(dirs))
+
+
 def _environment(threads: int) -> list[str]:
-    bin_dir = Path(sys.executable).parent
+    """Shell lines that make the job independent of the submitter's environment.
+
+    Batch jobs start with whatever environment the site gives them (``--export=NONE`` or a login
+    shell with another Python on PATH), so the script sets PATH itself, and if ``cellshrink`` is
+    still not found it falls back to running this interpreter on the package.
+    """
+    path = ":".join(shlex.quote(str(d)) for d in _entry_point_dirs())
+    python = shlex.quote(sys.executable)
     return [
         "set -euo pipefail",
-        f"export PATH={shlex.quote(str(bin_dir))}:$PATH  # the environment cellshrink was installed in",
+        f"export PATH={path}:$PATH  # the environment cellshrink was installed in",
         f"export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1",
+        f'command -v cellshrink >/dev/null || cellshrink() {{ {python} -m cellshrink.cli "$@"; }}',
     ]
 
 

@@ -112,7 +112,28 @@ def prepare_output(run_config: RunConfig, out_dir: Path) -> None:
     """Create the output folder and write ``config.resolved.toml``."""
     out_dir = Path(out_dir)
     (out_dir / "states").mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out_dir / RESOLVED_FILE, resolved_toml(run_config))
+    text = resolved_toml(run_config)
+    try:
+        unchanged = (out_dir / RESOLVED_FILE).read_text(encoding="utf-8") == text
+    except (OSError, UnicodeDecodeError):
+        unchanged = False
+    if not unchanged:  # array tasks call this concurrently: rewrite only when the config changed
+        atomic_write_text(out_dir / RESOLVED_FILE, text)
+    _remove_stale_run_temps(out_dir)
+
+
+def _remove_stale_run_temps(out_dir: Path, min_age_s: float = 2.0) -> None:
+    """Remove temp files of killed writes of the run folder's own files (metrics.csv,
+    config.resolved.toml). Several processes may write these at once (array tasks, a merge), so
+    only temp files older than ``min_age_s`` -- far longer than such a small write takes -- go."""
+    now = time.time()
+    for name in (RESOLVED_FILE, rio.METRICS_FILE):
+        for path in Path(out_dir).glob(f".{name}.*.tmp"):
+            try:
+                if now - path.stat().st_mtime > min_age_s:
+                    path.unlink()
+            except OSError:
+                pass
 
 
 # ----------------------------------------------------------------------------- formatting
@@ -158,9 +179,15 @@ def _remove(paths) -> None:
             pass
 
 
+def _stale_temp_files(directory: Path) -> list[Path]:
+    """Temp files of atomic writes (``.<name>.<random>.tmp``) left by a killed process."""
+    return [p for p in Path(directory).glob(".*.tmp") if p.is_file()]
+
+
 def _clean_state_dir(sdir: Path, keep_checkpoint: bool) -> None:
+    # only one process runs a state at a time, so every temp file here belongs to a dead writer
     files = [sdir / rio.RESULT_FILE, sdir / rio.FAILED_FILE, sdir / "final.vtu", sdir / "final.vtp",
-             sdir / "failure.vtu", sdir / "failure.vtp"]
+             sdir / "failure.vtu", sdir / "failure.vtp", *_stale_temp_files(sdir)]
     if not keep_checkpoint:
         files += [sdir / rio.CHECKPOINT_FILE, sdir / PVD_VTU, sdir / PVD_VTP, *sdir.glob("snap_*.vt[up]")]
     _remove(files)
@@ -197,6 +224,8 @@ def run_case(run_config: RunConfig, state_index: int, out_dir: Path, *, force: b
     if existing is not None and existing.get("config_hash") == digest and not force:
         converged = bool(existing.get("converged"))
         note = "result.json matches the config" + ("" if converged else f"; status {existing.get('status')}")
+        # a kill between writing result.json and tidying up can leave these behind
+        _remove([sdir / rio.CHECKPOINT_FILE, *_stale_temp_files(sdir)])
         return outcome("skipped", converged, closing_line(case, "skipped", message=note))
     if should_stop is not None and should_stop():
         return outcome("interrupted", False, closing_line(case, "interrupted", message="not started"))
@@ -216,10 +245,12 @@ def run_case(run_config: RunConfig, state_index: int, out_dir: Path, *, force: b
     if resume is not None:
         times = {_snap_step(f): t for t, f in rio.read_pvd(sdir / PVD_VTU) if _snap_step(f) is not None}
         resume_step = int(resume["step_count"])
-        for path in sdir.glob("snap_*.vtu"):
+        for path in [*sdir.glob("snap_*.vtu"), *sdir.glob("snap_*.vtp")]:
             step = _snap_step(path.name)
-            if step is not None and step > resume_step:
-                _remove([path, path.with_suffix(".vtp")])
+            # dumps after the checkpoint are redone; dumps the collection does not list were cut
+            # short by a kill (a .vtu without its .vtp, or written just before the .pvd update)
+            if step is not None and (step > resume_step or step not in times):
+                _remove([path])
         for path in sorted(sdir.glob("snap_*.vtu")):
             step = _snap_step(path.name)
             if step is not None and step in times:
@@ -306,7 +337,6 @@ def run_case(run_config: RunConfig, state_index: int, out_dir: Path, *, force: b
     final_time = None if int(result.final.step) in dumped_steps else float(result.final.time)
     if final_time is not None or dumps:
         write_pvds(dumps, final_time)
-    _remove([ckpt_path])
     line = closing_line(case, result.status, result.stats)
     log_line(line)
     log.close()
@@ -325,6 +355,8 @@ def run_case(run_config: RunConfig, state_index: int, out_dir: Path, *, force: b
         "started": started,
         "finished": _now(),
     })
+    # removed only now: a kill before result.json is complete resumes from the checkpoint
+    _remove([ckpt_path])
     return outcome(result.status, bool(result.converged), line)
 
 
@@ -419,18 +451,21 @@ def run_serial(run_config: RunConfig, indices: list[int], out_dir: Path, *, forc
 # worker-process globals (set by _worker_init)
 _WORKER_QUEUE = None
 _WORKER_EVENT = None
+_WORKER_PARENT = None
 
 
 def _worker_init(messages, stop_event, threads: int) -> None:
-    global _WORKER_QUEUE, _WORKER_EVENT
+    global _WORKER_QUEUE, _WORKER_EVENT, _WORKER_PARENT
     _install_stop_handlers()
-    _WORKER_QUEUE, _WORKER_EVENT = messages, stop_event
+    _WORKER_QUEUE, _WORKER_EVENT, _WORKER_PARENT = messages, stop_event, os.getppid()
     _set_threads(threads)
     messages.put(("hello", os.getpid(), ""))
 
 
 def _worker_should_stop() -> bool:
-    return bool(_STOP_SIGNAL) or _WORKER_EVENT.is_set()
+    # a driver killed outright (SIGKILL, OOM) cannot forward a stop: an orphaned worker checkpoints
+    # and stops instead of computing on while a rerun starts the same state
+    return bool(_STOP_SIGNAL) or _WORKER_EVENT.is_set() or os.getppid() != _WORKER_PARENT
 
 
 def _worker_report(kind: str, index: int, text: str) -> None:
@@ -441,6 +476,7 @@ def _worker_report(kind: str, index: int, text: str) -> None:
 
 
 def _worker_case(run_config: RunConfig, index: int, out_dir: Path, force: bool) -> CaseOutcome:
+    _worker_report("running", index, str(os.getpid()))
     return run_case(run_config, index, out_dir, force=force, report=_worker_report,
                     should_stop=_worker_should_stop)
 
@@ -454,6 +490,8 @@ def run_pool(run_config: RunConfig, indices: list[int], out_dir: Path, *, jobs: 
     messages = ctx.Queue()
     stop_event = ctx.Event()
     worker_pids: set[int] = set()
+    running_pid: dict[int, int] = {}  # state index -> pid of the worker running it
+    lost_task: list[int] = []  # states whose worker died: their results never arrive
     stop_time: list[float] = []
 
     def on_signal(signum, frame) -> None:
@@ -486,6 +524,8 @@ def run_pool(run_config: RunConfig, indices: list[int], out_dir: Path, *, jobs: 
                 worker_pids.add(index)
                 if stop_event.is_set():
                     os.kill(index, signal.SIGTERM)
+            elif kind == "running":
+                running_pid[index] = int(text)
             elif display is not None:
                 display.update(kind, index, text)
 
@@ -515,6 +555,20 @@ def run_pool(run_config: RunConfig, indices: list[int], out_dir: Path, *, jobs: 
                                                   state_dir(out_dir, case))
                     if display is not None:
                         display.update("done", index, line)
+            for index in [i for i in pending if i in running_pid and not _process_alive(running_pid[i])]:
+                if pending[index].ready():
+                    continue  # finished just now; collected on the next pass
+                lost_task.append(index)
+                del pending[index]
+                case = cases[index]
+                pid = running_pid.pop(index)
+                message = (f"worker process {pid} died without a result (killed by a signal, e.g. out of "
+                           "memory, or crashed in compiled code)")
+                _write_worker_death(run_config, case, out_dir, message)
+                line = closing_line(case, "failed", message=message)
+                outcomes[index] = CaseOutcome(index, case.nominal, "failed", False, line, state_dir(out_dir, case))
+                if display is not None:
+                    display.update("done", index, line)
             if pending and stop_time and time.monotonic() - stop_time[0] > stop_grace_s:
                 for index in pending:
                     case = cases[index]
@@ -524,7 +578,10 @@ def run_pool(run_config: RunConfig, indices: list[int], out_dir: Path, *, jobs: 
                 pending.clear()
                 kill_workers()
         drain(0.0)  # closing lines can arrive just after the results
-        pool.close()
+        if lost_task:  # Pool.join() would wait forever for the lost results; the workers are idle
+            kill_workers()
+        else:
+            pool.close()
         pool.join()
         drain(0.0)
     except BaseException:
@@ -537,9 +594,43 @@ def run_pool(run_config: RunConfig, indices: list[int], out_dir: Path, *, jobs: 
     return [outcomes[i] for i in indices]
 
 
+def _process_alive(pid: int) -> bool:
+    """True while ``pid`` runs (a zombie awaiting its reaper counts as dead)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            return fh.read().rsplit(b")", 1)[1].split()[0] != b"Z"
+    except (OSError, IndexError):
+        return True
+
+
+def _write_worker_death(run_config: RunConfig, case: StateCase, out_dir: Path, message: str) -> None:
+    """failed.json (and a state.log line) for a state whose worker vanished mid-run."""
+    sdir = state_dir(out_dir, case)
+    try:
+        sdir.mkdir(parents=True, exist_ok=True)
+        rio.write_json(sdir / rio.FAILED_FILE, {
+            "state_index": case.index, "state_nominal": case.nominal,
+            "config_hash": config_hash(run_config, case.nominal), "version": __version__,
+            "message": message, "finished": _now()})
+        with open(sdir / LOG_FILE, "a", encoding="utf-8") as log:
+            log.write(closing_line(case, "failed", message=message) + "\n")
+    except OSError:
+        pass
+
+
 # ----------------------------------------------------------------------------- merge
 class MergeError(RuntimeError):
     """metrics.csv cannot be built (e.g. the fresh state has no result)."""
+
+
+class NotARunFolder(MergeError):
+    """The folder has no config.resolved.toml."""
 
 
 @dataclass
@@ -559,7 +650,7 @@ def merge_results(out_dir: Path, run_config: RunConfig | None = None) -> MergeRe
     if run_config is None:
         resolved = out_dir / RESOLVED_FILE
         if not resolved.exists():
-            raise MergeError(f"{out_dir}: no {RESOLVED_FILE}; is this a cellshrink run folder?")
+            raise NotARunFolder(f"{out_dir}: no {RESOLVED_FILE}; is this a cellshrink run folder?")
         run_config = resolve_config(resolved)
     found, missing = [], []
     for case in expand_states(run_config):
@@ -580,4 +671,5 @@ def merge_results(out_dir: Path, run_config: RunConfig | None = None) -> MergeRe
     rows = rio.metrics_rows(found)
     path = out_dir / rio.METRICS_FILE
     rio.write_metrics_csv(path, rows)
+    _remove_stale_run_temps(out_dir)
     return MergeReport(path, [r["state_index"] for r in rows], missing)

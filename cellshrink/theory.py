@@ -83,5 +83,28 @@ def contact_repulsion_strength(pressure: float, wall_area_per_particle: float, s
     return pressure * spacing**2 * 2.0 * wall_area_per_particle / (math.pi * d_star) / (rep - att)
 
 
+def contact_standoff_ratio(pressure_ratio: float, standoff: float, rc_factor: float,
+                           attraction_ratio: float) -> float:
+    """Stand-off d/r0 at which the smeared-wall load of eq. C3 equals P Δ², for a pressure
+    ``pressure_ratio`` times the design pressure that puts it at ``standoff`` (r0 = Δ).
+
+    Used to lay the fluid out at the gap a state's turgor implies. Bisection on (0.3, 1).
+    """
+    att = attraction_ratio * (1.0 - 1.0 / rc_factor**2) ** 2
+
+    def load(s: float) -> float:  # F_n(d)/(P_design Δ²) up to the common factor
+        return s * ((1.0 / s**2 - 1.0) ** 2 - att)
+
+    target = pressure_ratio * load(standoff)
+    lo, hi = 0.3, 1.0
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if load(mid) > target:  # load falls with distance
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
 def sphere_volume(radius: float) -> float:
     return 4.0 / 3.0 * math.pi * radius**3

@@ -20,7 +20,7 @@ import pytest
 from cellshrink.geometry import bond_incidence, bond_rest_areas, icosphere, mesh_edges
 from cellshrink.physics.coupling import contact_force, contact_potential, contact_stiffness
 from cellshrink.physics.fluid import summation_density
-from cellshrink.physics.interactions import continuity_rates, pair_forces
+from cellshrink.physics.interactions import continuity_rates, pair_forces, pressure_terms
 from cellshrink.physics.kernel import KERNEL_IDS
 from cellshrink.physics.neighbours import build_neighbour_list
 from cellshrink.physics.wall import (bond_energy, bond_force, bond_tangent_stiffness, implicit_dashpot,
@@ -156,8 +156,14 @@ def _forces(x, v, m, rho, n_fluid, start, nbr, h, kind, modulus=K_EOS, mu=0.0, c
     acc = np.zeros((n, 3))
     fc = np.zeros((n, 3))
     kc = np.zeros(n)
-    pair_forces(x, v, m, rho, n_fluid, start, nbr, h, kind, RHO0, modulus, mu, clamp, 0.0,
-                r0, rc, d_rep, d_att, acc, fc, kc)
+    # the engine's sequence: kernel factors from the continuity pass, per-particle pressure terms,
+    # then the force pass
+    fpair = np.zeros(nbr.shape[0])
+    continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, 0.0, np.zeros(n), fpair)
+    pr = np.zeros(n_fluid)
+    inv = np.zeros(n_fluid)
+    pressure_terms(rho, n_fluid, RHO0, modulus, clamp, 0.0, pr, inv)
+    pair_forces(x, v, m, n_fluid, start, nbr, fpair, h, mu, pr, inv, r0, rc, d_rep, d_att, acc, fc, kc)
     return acc, fc, kc
 
 
@@ -396,12 +402,12 @@ def test_continuity_rigid_motion(name, kind):
     rho = _density(x, m, n, start, nbr, h, kind)
     drho = np.zeros(n)
     v = np.tile([0.2, -0.1, 0.05], (n, 1))
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, drho)
+    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, drho, np.zeros(nbr.shape[0]))
     assert np.all(drho == 0.0)
     # rigid rotation v = ω × (x − c): zero to round-off
     omega = np.array([3e3, -1e3, 2e3])
     v = np.cross(omega, x - x.mean(axis=0))
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, drho)
+    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, drho, np.zeros(nbr.shape[0]))
     scale = np.abs(omega).max() * rho.max()
     assert np.all(np.abs(drho) <= 1e-11 * scale), np.abs(drho).max() / scale
 
@@ -416,7 +422,7 @@ def test_continuity_uniform_expansion(name, kind, jitter):
     c = x.mean(axis=0)
     v = eps * (x - c)
     drho = np.zeros(n)
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, drho)
+    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, drho, np.zeros(nbr.shape[0]))
     interior = np.all(np.abs(x - c) <= 5 * DELTA - 2.0 * h, axis=1)
     assert interior.sum() >= 8
     ratio = drho[interior] / (-3.0 * eps * rho[:n][interior])
@@ -436,13 +442,13 @@ def test_density_diffusion_conserves_volume_and_smooths(name, kind):
     rho[peak] = 1.05 * RHO0  # a density bump in the middle
     drho = np.zeros(n)
     coeff = 0.1 * h * math.sqrt(K_EOS / RHO0)
-    continuity_rates(x, np.zeros_like(x), m, rho, n, start, nbr, h, kind, coeff, drho)
+    continuity_rates(x, np.zeros_like(x), m, rho, n, start, nbr, h, kind, coeff, drho, np.zeros(nbr.shape[0]))
     # Σ_i (m_i/ρ_i) dρ_i/dt = 0 (pairwise antisymmetric)
     vol_rate = np.sum(m / rho * drho)
     assert abs(vol_rate) <= 1e-12 * np.sum(m / rho * np.abs(drho))
     assert drho[peak] < 0.0  # the bump diffuses away
     # a uniform density gives no diffusion
-    continuity_rates(x, np.zeros_like(x), m, np.full(n, RHO0), n, start, nbr, h, kind, coeff, drho)
+    continuity_rates(x, np.zeros_like(x), m, np.full(n, RHO0), n, start, nbr, h, kind, coeff, drho, np.zeros(nbr.shape[0]))
     assert np.all(drho == 0.0)
 
 

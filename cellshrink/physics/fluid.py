@@ -33,16 +33,17 @@ def density_diffusion(m_j: float, rho_i: float, rho_j: float, f: float, coeff: f
 
 
 @njit(cache=True, inline="always")
-def pressure_coefficient(m_j: float, p_i: float, rho_i: float, p_j: float, rho_j: float, f: float) -> float:
+def pressure_coefficient(m_j: float, p_over_rho2_i: float, p_over_rho2_j: float, f: float) -> float:
     """Scalar c with dv_i/dt += c · x_ij for −m_j (P_i/ρ_i² + P_j/ρ_j²) ∇_i W_ij (eq. F4)."""
-    return -m_j * (p_i / (rho_i * rho_i) + p_j / (rho_j * rho_j)) * f
+    return -m_j * (p_over_rho2_i + p_over_rho2_j) * f
 
 
 @njit(cache=True, inline="always")
-def viscous_coefficient(m_j: float, mu: float, rho_i: float, rho_j: float, f: float, r2: float, h: float) -> float:
+def viscous_coefficient(m_j: float, mu: float, inv_rho_i: float, inv_rho_j: float, f: float, r2: float,
+                        eps2: float) -> float:
     """Scalar c with dv_i/dt += c · v_ij for Morris et al. (1997) viscosity (eq. F5):
-    m_j (μ_i + μ_j)(x_ij·∇_i W_ij) / (ρ_i ρ_j (r² + 0.01 h²)), μ_i = μ_j = μ."""
-    return m_j * 2.0 * mu * f * r2 / (rho_i * rho_j * (r2 + 0.01 * h * h))
+    m_j (μ_i + μ_j)(x_ij·∇_i W_ij) / (ρ_i ρ_j (r² + 0.01 h²)), μ_i = μ_j = μ, eps2 = 0.01 h²."""
+    return m_j * 2.0 * mu * f * r2 * inv_rho_i * inv_rho_j / (r2 + eps2)
 
 
 @njit(cache=True, parallel=True)

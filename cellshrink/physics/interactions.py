@@ -22,8 +22,12 @@ from .kernel import kernel_f
 
 
 @njit(cache=True, parallel=True)
-def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, drho):
-    """dρ_i/dt of every fluid particle (eq. F2, plus the δ-SPH term F7 when ``diffusion`` > 0)."""
+def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, drho, fpair):
+    """dρ_i/dt of every fluid particle (eq. F2, plus the δ-SPH term F7 when ``diffusion`` > 0).
+
+    Also stores the kernel gradient factor F_ij of every fluid–fluid list entry in ``fpair``
+    (0 beyond the support), which :func:`pair_forces` reuses at the same positions.
+    """
     support2 = 4.0 * h * h
     for i in prange(n_fluid):
         dr = 0.0
@@ -37,8 +41,10 @@ def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, drho
             dz = x[i, 2] - x[j, 2]
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= support2:
+                fpair[s] = 0.0
                 continue
             f = kernel_f(math.sqrt(r2), h, kind)
+            fpair[s] = f
             dr += continuity_rate(m[j], f, (v[i, 0] - v[j, 0]) * dx + (v[i, 1] - v[j, 1]) * dy
                                   + (v[i, 2] - v[j, 2]) * dz)
             if diffusion > 0.0:
@@ -47,10 +53,21 @@ def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, drho
 
 
 @njit(cache=True, parallel=True)
-def pair_forces(x, v, m, rho, n_fluid, start, nbr, h, kind, rho0, modulus, mu,
-                clamp_pressure, pressure_floor, r0, rc, d_rep, d_att,
+def pressure_terms(rho, n_fluid, rho0, modulus, clamp_pressure, pressure_floor, p_over_rho2, inv_rho):
+    """Per-particle P_i/ρ_i² (with the tensile clamp, §4) and 1/ρ_i for the force pass."""
+    for i in prange(n_fluid):
+        p = eos_pressure(rho[i], rho0, modulus)
+        if clamp_pressure and p < pressure_floor:
+            p = pressure_floor
+        inv = 1.0 / rho[i]
+        p_over_rho2[i] = p * inv * inv
+        inv_rho[i] = inv
+
+
+@njit(cache=True, parallel=True)
+def pair_forces(x, v, m, n_fluid, start, nbr, fpair, h, mu, p_over_rho2, inv_rho, r0, rc, d_rep, d_att,
                 acc, fcontact, kcontact):
-    """Evaluate the pair forces (eqs. F4, F5, C1).
+    """Evaluate the pair forces (eqs. F4, F5, C1) at the positions of the last :func:`continuity_rates`.
 
     Outputs (length N, overwritten):
       acc[i]      SPH acceleration of fluid particle i (pressure + viscosity); 0 for wall,
@@ -58,7 +75,8 @@ def pair_forces(x, v, m, rho, n_fluid, start, nbr, h, kind, rho0, modulus, mu,
       kcontact[i] Σ |df/dr| over i's contact pairs (time-step limit).
     """
     n = x.shape[0]
-    support2 = 4.0 * h * h
+    eps2 = 0.01 * h * h
+    rc2 = rc * rc
     for i in prange(n):
         ax = 0.0
         ay = 0.0
@@ -71,38 +89,33 @@ def pair_forces(x, v, m, rho, n_fluid, start, nbr, h, kind, rho0, modulus, mu,
         xi1 = x[i, 1]
         xi2 = x[i, 2]
         fluid_i = i < n_fluid
-        rho_i = 1.0
-        p_i = 0.0
+        pr_i = 0.0
+        ir_i = 0.0
         if fluid_i:
-            rho_i = rho[i]
-            p_i = eos_pressure(rho_i, rho0, modulus)
-            if clamp_pressure and p_i < pressure_floor:
-                p_i = pressure_floor
+            pr_i = p_over_rho2[i]
+            ir_i = inv_rho[i]
         for s in range(start[i], start[i + 1]):
             j = nbr[s]
             dx = xi0 - x[j, 0]
             dy = xi1 - x[j, 1]
             dz = xi2 - x[j, 2]
-            r2 = dx * dx + dy * dy + dz * dz
             if fluid_i and j < n_fluid:
-                if r2 >= support2:
+                f = fpair[s]
+                if f == 0.0:
                     continue
-                f = kernel_f(math.sqrt(r2), h, kind)
+                r2 = dx * dx + dy * dy + dz * dz
                 vx = v[i, 0] - v[j, 0]
                 vy = v[i, 1] - v[j, 1]
                 vz = v[i, 2] - v[j, 2]
-                rho_j = rho[j]
-                p_j = eos_pressure(rho_j, rho0, modulus)
-                if clamp_pressure and p_j < pressure_floor:
-                    p_j = pressure_floor
-                cp = pressure_coefficient(m[j], p_i, rho_i, p_j, rho_j, f)
-                cv = viscous_coefficient(m[j], mu, rho_i, rho_j, f, r2, h)
+                cp = pressure_coefficient(m[j], pr_i, p_over_rho2[j], f)
+                cv = viscous_coefficient(m[j], mu, ir_i, inv_rho[j], f, r2, eps2)
                 ax += cp * dx + cv * vx
                 ay += cp * dy + cv * vy
                 az += cp * dz + cv * vz
             else:
                 # one of the pair is wall (the list holds no wall–wall pairs)
-                if r2 >= rc * rc:
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 >= rc2:
                     continue
                 r = math.sqrt(r2)
                 c = contact_force(r, r0, rc, d_rep, d_att) / r
