@@ -257,7 +257,8 @@ class CellSimulation:
     def _continuity(self) -> None:
         """dρ/dt at the current positions and velocities; fills the per-pair kernel factors."""
         continuity_rates(self.x, self.v, self.m, self.rho, self.n_fluid, self.nl_start, self.nl, self.h,
-                         self._kernel, self._diffusion, self.drho, self.fpair)
+                         self._kernel, self._diffusion, self.params.numerics.continuity == "corrected",
+                         self.drho, self.fpair)
 
     def _needs_rebuild(self) -> bool:
         disp = math.sqrt(max_displacement_sq(self.x, self.x_ref))

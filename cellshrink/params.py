@@ -70,6 +70,7 @@ class NumericsSpec:
     cfl_spring: float = 0.3
     cfl_contact: float = 0.3
     neighbour_skin: float = 0.25
+    continuity: str = "corrected"
     density_correction: str = "shepard"
     shepard_every: int = 20
     delta_coefficient: float = 0.1
@@ -107,6 +108,7 @@ CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
     ("wall", "dashpot"): ("implicit", "explicit"),
     ("wall", "contraction"): ("none", "linear"),
     ("numerics", "kernel"): ("wendland_c2", "cubic_spline"),
+    ("numerics", "continuity"): ("corrected", "standard"),
     ("numerics", "density_correction"): ("shepard", "delta", "none"),
     ("numerics", "negative_pressure"): ("clamp", "none"),
     ("drying", "mode"): ("turgor", "moisture"),

@@ -159,7 +159,7 @@ def _forces(x, v, m, rho, n_fluid, start, nbr, h, kind, modulus=K_EOS, mu=0.0, c
     # the engine's sequence: kernel factors from the continuity pass, per-particle pressure terms,
     # then the force pass
     fpair = np.zeros(nbr.shape[0])
-    continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, 0.0, np.zeros(n), fpair)
+    continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, 0.0, False, np.zeros(n), fpair)
     pr = np.zeros(n_fluid)
     inv = np.zeros(n_fluid)
     pressure_terms(rho, n_fluid, RHO0, modulus, clamp, 0.0, pr, inv)
@@ -402,12 +402,12 @@ def test_continuity_rigid_motion(name, kind):
     rho = _density(x, m, n, start, nbr, h, kind)
     drho = np.zeros(n)
     v = np.tile([0.2, -0.1, 0.05], (n, 1))
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, drho, np.zeros(nbr.shape[0]))
+    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho, np.zeros(nbr.shape[0]))
     assert np.all(drho == 0.0)
     # rigid rotation v = ω × (x − c): zero to round-off
     omega = np.array([3e3, -1e3, 2e3])
     v = np.cross(omega, x - x.mean(axis=0))
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, drho, np.zeros(nbr.shape[0]))
+    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho, np.zeros(nbr.shape[0]))
     scale = np.abs(omega).max() * rho.max()
     assert np.all(np.abs(drho) <= 1e-11 * scale), np.abs(drho).max() / scale
 
@@ -422,13 +422,33 @@ def test_continuity_uniform_expansion(name, kind, jitter):
     c = x.mean(axis=0)
     v = eps * (x - c)
     drho = np.zeros(n)
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, drho, np.zeros(nbr.shape[0]))
+    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho, np.zeros(nbr.shape[0]))
     interior = np.all(np.abs(x - c) <= 5 * DELTA - 2.0 * h, axis=1)
     assert interior.sum() >= 8
     ratio = drho[interior] / (-3.0 * eps * rho[:n][interior])
     assert np.all(np.abs(ratio - 1.0) < 0.05), ratio
     # boundary particles see fewer neighbours and a smaller rate: the loop only counts real pairs
     assert np.all(np.abs(drho[~interior]) < np.abs(drho[interior]).max() * 1.05)
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.05])
+@pytest.mark.parametrize("name,kind", KINDS)
+def test_corrected_continuity_exact_for_linear_fields_up_to_the_boundary(name, kind, jitter):
+    """eq. F2c: −ρ tr(G B⁻¹) recovers ∇·v of any linear field at every particle, including the
+    cloud's surface where the standard form loses 20–50 % of the rate."""
+    x, n, h, m, start, nbr = _lattice_cloud(9, jitter=jitter)
+    rho = _density(x, m, n, start, nbr, h, kind)
+    rng = np.random.default_rng(7)
+    grad = rng.normal(size=(3, 3)) * 300.0
+    v = (x - x.mean(axis=0)) @ grad.T + np.array([0.1, 0.2, -0.3])
+    drho = np.zeros(n)
+    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, True, drho, np.zeros(nbr.shape[0]))
+    expected = -rho[:n] * np.trace(grad)
+    np.testing.assert_allclose(drho, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+    standard = np.zeros(n)
+    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, standard, np.zeros(nbr.shape[0]))
+    corner = np.argmax(np.linalg.norm(x - x.mean(axis=0), axis=1))
+    assert abs(standard[corner] / expected[corner] - 1.0) > 0.15
 
 
 # ----------------------------------------------------------------------------- δ-SPH and Shepard
@@ -442,13 +462,13 @@ def test_density_diffusion_conserves_volume_and_smooths(name, kind):
     rho[peak] = 1.05 * RHO0  # a density bump in the middle
     drho = np.zeros(n)
     coeff = 0.1 * h * math.sqrt(K_EOS / RHO0)
-    continuity_rates(x, np.zeros_like(x), m, rho, n, start, nbr, h, kind, coeff, drho, np.zeros(nbr.shape[0]))
+    continuity_rates(x, np.zeros_like(x), m, rho, n, start, nbr, h, kind, coeff, False, drho, np.zeros(nbr.shape[0]))
     # Σ_i (m_i/ρ_i) dρ_i/dt = 0 (pairwise antisymmetric)
     vol_rate = np.sum(m / rho * drho)
     assert abs(vol_rate) <= 1e-12 * np.sum(m / rho * np.abs(drho))
     assert drho[peak] < 0.0  # the bump diffuses away
     # a uniform density gives no diffusion
-    continuity_rates(x, np.zeros_like(x), m, np.full(n, RHO0), n, start, nbr, h, kind, coeff, drho, np.zeros(nbr.shape[0]))
+    continuity_rates(x, np.zeros_like(x), m, np.full(n, RHO0), n, start, nbr, h, kind, coeff, False, drho, np.zeros(nbr.shape[0]))
     assert np.all(drho == 0.0)
 
 

@@ -22,8 +22,13 @@ from .kernel import kernel_f
 
 
 @njit(cache=True, parallel=True)
-def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, drho, fpair):
+def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corrected, drho, fpair):
     """dρ_i/dt of every fluid particle (eq. F2, plus the δ-SPH term F7 when ``diffusion`` > 0).
+
+    ``corrected``: dρ_i/dt = −ρ_i tr(G_i B_i⁻¹) with G_i = Σ_j V_j (v_j − v_i) ⊗ ∇_i W_ij and
+    B_i = Σ_j V_j (x_j − x_i) ⊗ ∇_i W_ij (eq. F2c): the velocity divergence is exact for linear
+    velocity fields even where the kernel support is cut by the wall. Otherwise the standard
+    form Σ_j m_j (v_i − v_j)·∇_i W_ij.
 
     Also stores the kernel gradient factor F_ij of every fluid–fluid list entry in ``fpair``
     (0 beyond the support), which :func:`pair_forces` reuses at the same positions.
@@ -31,7 +36,10 @@ def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, drho
     support2 = 4.0 * h * h
     for i in prange(n_fluid):
         dr = 0.0
+        dd = 0.0
         rho_i = rho[i]
+        g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
+        b00 = b01 = b02 = b11 = b12 = b22 = 0.0
         for s in range(start[i], start[i + 1]):
             j = nbr[s]
             if j >= n_fluid:
@@ -45,11 +53,45 @@ def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, drho
                 continue
             f = kernel_f(math.sqrt(r2), h, kind)
             fpair[s] = f
-            dr += continuity_rate(m[j], f, (v[i, 0] - v[j, 0]) * dx + (v[i, 1] - v[j, 1]) * dy
-                                  + (v[i, 2] - v[j, 2]) * dz)
+            ux = v[i, 0] - v[j, 0]
+            uy = v[i, 1] - v[j, 1]
+            uz = v[i, 2] - v[j, 2]
+            dr += continuity_rate(m[j], f, ux * dx + uy * dy + uz * dz)
+            if corrected:
+                w = -m[j] / rho[j] * f
+                g00 += w * ux * dx
+                g01 += w * ux * dy
+                g02 += w * ux * dz
+                g10 += w * uy * dx
+                g11 += w * uy * dy
+                g12 += w * uy * dz
+                g20 += w * uz * dx
+                g21 += w * uz * dy
+                g22 += w * uz * dz
+                b00 += w * dx * dx
+                b01 += w * dx * dy
+                b02 += w * dx * dz
+                b11 += w * dy * dy
+                b12 += w * dy * dz
+                b22 += w * dz * dz
             if diffusion > 0.0:
-                dr += density_diffusion(m[j], rho_i, rho[j], f, diffusion)
-        drho[i] = dr
+                dd += density_diffusion(m[j], rho_i, rho[j], f, diffusion)
+        if corrected:
+            # inverse of the symmetric B by cofactors; fall back to the standard form if singular
+            c00 = b11 * b22 - b12 * b12
+            c01 = b02 * b12 - b01 * b22
+            c02 = b01 * b12 - b02 * b11
+            c11 = b00 * b22 - b02 * b02
+            c12 = b01 * b02 - b00 * b12
+            c22 = b00 * b11 - b01 * b01
+            det = b00 * c00 + b01 * c01 + b02 * c02
+            tr = (b00 + b11 + b22) / 3.0
+            if det > 1e-3 * tr * tr * tr:
+                div = (g00 * c00 + g01 * c01 + g02 * c02
+                       + g10 * c01 + g11 * c11 + g12 * c12
+                       + g20 * c02 + g21 * c12 + g22 * c22) / det
+                dr = -rho_i * div
+        drho[i] = dr + dd
 
 
 @njit(cache=True, parallel=True)
