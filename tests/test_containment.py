@@ -6,6 +6,8 @@ import numba
 import numpy as np
 import pytest
 
+from meshes import icosphere, voxel_mesh
+
 from cellshrink.physics.containment import (
     count_outside,
     outside_indices,
@@ -15,62 +17,6 @@ from cellshrink.physics.containment import (
     winding_number,
 )
 
-
-
-def icosphere(level, radius=1.0):
-    p = (1 + 5 ** 0.5) / 2
-    v = np.array([[-1, p, 0], [1, p, 0], [-1, -p, 0], [1, -p, 0], [0, -1, p], [0, 1, p],
-                  [0, -1, -p], [0, 1, -p], [p, 0, -1], [p, 0, 1], [-p, 0, -1], [-p, 0, 1]], float)
-    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
-                  [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
-                  [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]], np.int64)
-    v /= np.linalg.norm(v, axis=1)[:, None]
-    for _ in range(level):
-        e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-        ue, inv = np.unique(e, axis=0, return_inverse=True)
-        inv = inv.ravel()
-        mid = v[ue[:, 0]] + v[ue[:, 1]]
-        mid /= np.linalg.norm(mid, axis=1)[:, None]
-        m = len(v) + inv.reshape(3, -1).T  # midpoints of edges 01, 12, 20
-        v = np.vstack([v, mid])
-        a, b, c = f.T
-        f = np.vstack([np.c_[a, m[:, 0], m[:, 2]], np.c_[b, m[:, 1], m[:, 0]],
-                       np.c_[c, m[:, 2], m[:, 1]], m])
-    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    flip = np.einsum("ij,ij->i", n, v[f].mean(axis=1)) < 0
-    f[flip] = f[flip][:, ::-1]
-    return v * radius, f
-
-def voxel_mesh(filled, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0)):
-    """Closed outward surface of a boolean voxel grid (unit cells scaled by spacing)."""
-    filled = np.asarray(filled, bool)
-    pad = np.pad(filled, 1)
-    quads, normals = [], []
-    for idx in zip(*np.nonzero(filled)):
-        i, j, k = idx
-        for ax in range(3):
-            for s in (-1, 1):
-                nb = [i + 1, j + 1, k + 1]
-                nb[ax] += s
-                if pad[tuple(nb)]:
-                    continue
-                o = np.array(idx, float)
-                o[ax] += 1.0 if s > 0 else 0.0
-                u = np.zeros(3); u[(ax + 1) % 3] = 1
-                w = np.zeros(3); w[(ax + 2) % 3] = 1
-                quads.append([o, o + u, o + u + w, o + w])
-                nrm = np.zeros(3); nrm[ax] = s
-                normals.append(nrm)
-    q = np.array(quads)  # (Q,4,3)
-    nq = np.array(normals)
-    tris = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]])
-    nt = np.concatenate([nq, nq])
-    cr = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
-    flip = np.einsum("ij,ij->i", cr, nt) < 0
-    tris[flip] = tris[flip][:, ::-1]
-    verts, inv = np.unique(tris.reshape(-1, 3), axis=0, return_inverse=True)
-    faces = inv.reshape(-1, 3).astype(np.int64)
-    return verts * np.asarray(spacing) + np.asarray(origin), faces
 
 
 L_VOXELS = np.zeros((2, 2, 1), bool)
