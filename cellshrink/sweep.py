@@ -117,23 +117,33 @@ def prepare_output(run_config: RunConfig, out_dir: Path) -> None:
         unchanged = (out_dir / RESOLVED_FILE).read_text(encoding="utf-8") == text
     except (OSError, UnicodeDecodeError):
         unchanged = False
-    if not unchanged:  # array tasks call this concurrently: rewrite only when the config changed
-        atomic_write_text(out_dir / RESOLVED_FILE, text)
     _remove_stale_run_temps(out_dir)
+    if not unchanged:  # array tasks call this concurrently: rewrite only when the config changed
+        _retry_removed(lambda: atomic_write_text(out_dir / RESOLVED_FILE, text))
 
 
-def _remove_stale_run_temps(out_dir: Path, min_age_s: float = 2.0) -> None:
+def _remove_stale_run_temps(out_dir: Path) -> None:
     """Remove temp files of killed writes of the run folder's own files (metrics.csv,
-    config.resolved.toml). Several processes may write these at once (array tasks, a merge), so
-    only temp files older than ``min_age_s`` -- far longer than such a small write takes -- go."""
-    now = time.time()
+    config.resolved.toml). Another process may be writing one of these right now (array tasks, a
+    merge); those writers go through :func:`_retry_removed` and redo a write whose temp file vanished."""
     for name in (RESOLVED_FILE, rio.METRICS_FILE):
         for path in Path(out_dir).glob(f".{name}.*.tmp"):
             try:
-                if now - path.stat().st_mtime > min_age_s:
-                    path.unlink()
+                path.unlink()
             except OSError:
                 pass
+
+
+def _retry_removed(write: Callable[[], None], attempts: int = 5) -> None:
+    """Run an atomic ``write``; redo it if its temp file was removed under it (FileNotFoundError at
+    the rename) by :func:`_remove_stale_run_temps` in a concurrent process."""
+    for attempt in range(attempts):
+        try:
+            write()
+            return
+        except FileNotFoundError:
+            if attempt == attempts - 1:
+                raise
 
 
 # ----------------------------------------------------------------------------- formatting
@@ -491,7 +501,6 @@ def run_pool(run_config: RunConfig, indices: list[int], out_dir: Path, *, jobs: 
     stop_event = ctx.Event()
     worker_pids: set[int] = set()
     running_pid: dict[int, int] = {}  # state index -> pid of the worker running it
-    lost_task: list[int] = []  # states whose worker died: their results never arrive
     stop_time: list[float] = []
 
     def on_signal(signum, frame) -> None:
@@ -538,6 +547,22 @@ def run_pool(run_config: RunConfig, indices: list[int], out_dir: Path, *, jobs: 
                 pass
         pool.terminate()
 
+    def abandon(index: int) -> None:
+        """Give up on a state's task: SIGKILL its worker if it still runs and resolve the task's
+        result, so close()/join() do not wait for a result that never comes. (Pool.terminate() after
+        SIGKILLing *idle* workers deadlocks: one of them holds the task queue's lock.)"""
+        handle = pending.pop(index)
+        pid = running_pid.get(index)
+        if pid is not None:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        try:  # private API, stable since Python 3.8: removes the job from the pool's cache
+            handle._set(0, (False, RuntimeError("abandoned: the worker died or did not stop")))
+        except Exception:
+            pass
+
     try:
         pending = {i: pool.apply_async(_worker_case, (run_config, i, Path(out_dir), force)) for i in indices}
         while pending:
@@ -558,10 +583,9 @@ def run_pool(run_config: RunConfig, indices: list[int], out_dir: Path, *, jobs: 
             for index in [i for i in pending if i in running_pid and not _process_alive(running_pid[i])]:
                 if pending[index].ready():
                     continue  # finished just now; collected on the next pass
-                lost_task.append(index)
-                del pending[index]
+                pid = running_pid[index]
+                abandon(index)
                 case = cases[index]
-                pid = running_pid.pop(index)
                 message = (f"worker process {pid} died without a result (killed by a signal, e.g. out of "
                            "memory, or crashed in compiled code)")
                 _write_worker_death(run_config, case, out_dir, message)
@@ -575,13 +599,10 @@ def run_pool(run_config: RunConfig, indices: list[int], out_dir: Path, *, jobs: 
                     line = closing_line(case, "interrupted", message="worker did not stop in time")
                     outcomes[index] = CaseOutcome(index, case.nominal, "interrupted", False, line,
                                                   state_dir(out_dir, case))
-                pending.clear()
-                kill_workers()
+                for index in list(pending):
+                    abandon(index)
         drain(0.0)  # closing lines can arrive just after the results
-        if lost_task:  # Pool.join() would wait forever for the lost results; the workers are idle
-            kill_workers()
-        else:
-            pool.close()
+        pool.close()  # idle workers exit on the close sentinel (never SIGKILL them: see abandon)
         pool.join()
         drain(0.0)
     except BaseException:
@@ -670,6 +691,6 @@ def merge_results(out_dir: Path, run_config: RunConfig | None = None) -> MergeRe
                          f"metrics are normalised by it -- run it first (cellshrink run ... --index {case.index})")
     rows = rio.metrics_rows(found)
     path = out_dir / rio.METRICS_FILE
-    rio.write_metrics_csv(path, rows)
     _remove_stale_run_temps(out_dir)
+    _retry_removed(lambda: rio.write_metrics_csv(path, rows))
     return MergeReport(path, [r["state_index"] for r in rows], missing)

@@ -52,14 +52,14 @@ v_rms_tol_m_s = 0.01
 max_steps = 30000
 
 [sweep]
-states = [1.0, 0.7, 0.4]
+states = [1.0, 0.85, 0.7, 0.55, 0.4]
 
 [output]
 dump_every = 100
 checkpoint_every_s = 0.1
 threads_per_worker = 1
 """
-FOLDERS = ["00_x1.00", "01_x0.70", "02_x0.40"]
+FOLDERS = ["00_x1.00", "01_x0.85", "02_x0.70", "03_x0.55", "04_x0.40"]
 
 
 def _env() -> dict:
@@ -118,7 +118,7 @@ def reference(long_config, tmp_path_factory) -> pd.DataFrame:
     done = cli("run", long_config, "--out", out, "--jobs", "2")
     assert done.returncode == 0, done.stdout + done.stderr
     frame = metrics_without_timing(out)
-    assert list(frame["state_index"]) == [0, 1, 2] and frame["converged"].all()
+    assert list(frame["state_index"]) == list(range(len(FOLDERS))) and frame["converged"].all()
     assert (frame["steps"] > 3000).all()  # long enough to be interrupted
     return frame
 
@@ -126,10 +126,10 @@ def reference(long_config, tmp_path_factory) -> pd.DataFrame:
 # ----------------------------------------------------------------------------- SIGTERM
 def test_sigterm_checkpoints_then_resumes(long_config, reference, tmp_path):
     out = tmp_path / "run"
-    # state 02 finished beforehand: the sweep must skip it, both times
-    first = cli("run", long_config, "--out", out, "--index", "2")
+    # state 04 finished beforehand: the sweep must skip it, both times
+    first = cli("run", long_config, "--out", out, "--index", "4")
     assert first.returncode == 0, first.stderr
-    done_result = (out / "states" / FOLDERS[2] / "result.json").read_bytes()
+    done_result = (out / "states" / FOLDERS[4] / "result.json").read_bytes()
 
     proc = start("run", long_config, "--out", out, "--jobs", "2")
     sdirs = [out / "states" / f for f in FOLDERS[:2]]
@@ -140,8 +140,8 @@ def test_sigterm_checkpoints_then_resumes(long_config, reference, tmp_path):
     assert "Traceback" not in stderr
     message = [line for line in stderr.splitlines() if "interrupted" in line]
     assert len(message) == 1, stderr
-    assert "SIGTERM" in message[0] and FOLDERS[0] in message[0] and FOLDERS[1] in message[0], message
-    assert FOLDERS[2] not in message[0]  # finished before: not left over
+    assert "SIGTERM" in message[0] and all(f in message[0] for f in FOLDERS[:4]), message  # 02, 03 not started
+    assert FOLDERS[4] not in message[0]  # finished before: not left over
     assert "rerun" in message[0]
 
     checkpoint_steps = {}
@@ -153,12 +153,12 @@ def test_sigterm_checkpoints_then_resumes(long_config, reference, tmp_path):
         checkpoint_steps[sdir.name] = int(data["step_count"])
         assert checkpoint_steps[sdir.name] > 0
         assert "interrupted: checkpoint saved at step" in (sdir / "state.log").read_text().splitlines()[-1]
-    assert (out / "states" / FOLDERS[2] / "result.json").read_bytes() == done_result
+    assert (out / "states" / FOLDERS[4] / "result.json").read_bytes() == done_result
 
     again = cli("run", long_config, "--out", out, "--jobs", "2")
     assert again.returncode == 0, again.stdout + again.stderr
-    assert "state 02 x=0.40 skipped" in again.stdout
-    assert (out / "states" / FOLDERS[2] / "result.json").read_bytes() == done_result
+    assert "state 04 x=0.40 skipped" in again.stdout
+    assert (out / "states" / FOLDERS[4] / "result.json").read_bytes() == done_result
     for sdir in sdirs:
         step = checkpoint_steps[sdir.name]
         assert f"resuming from checkpoint at step {step}" in (sdir / "state.log").read_text()
@@ -169,17 +169,27 @@ def test_sigterm_checkpoints_then_resumes(long_config, reference, tmp_path):
 
 
 # ----------------------------------------------------------------------------- SIGKILL
-def _temp_file_appears(out: Path, proc: subprocess.Popen, timeout: float) -> bool:
-    """Poll until an atomic write is in flight (a ``.*.tmp`` in a state folder)."""
+def _temp_files(out: Path) -> set[str]:
+    """Temp files of atomic writes (``.*.tmp``) in the state folders."""
+    found = set()
+    try:
+        for entry in os.scandir(out / "states"):
+            if entry.is_dir():
+                found.update(f"{entry.name}/{n}" for n in os.listdir(entry.path)
+                             if n.startswith(".") and n.endswith(".tmp"))
+    except OSError:
+        pass
+    return found
+
+
+def _kill_during_write(out: Path, proc: subprocess.Popen, timeout: float) -> bool:
+    """SIGKILL the run the moment a new atomic write is in flight; True if one was seen."""
+    old = _temp_files(out)  # left by earlier kills; the run removes them when it starts a state
     deadline = time.monotonic() + timeout
-    states = out / "states"
     while time.monotonic() < deadline and proc.poll() is None:
-        try:
-            for entry in os.scandir(states):
-                if entry.is_dir() and any(n.startswith(".") and n.endswith(".tmp") for n in os.listdir(entry.path)):
-                    return True
-        except OSError:
-            pass
+        if _temp_files(out) - old:
+            os.killpg(proc.pid, signal.SIGKILL)
+            return True
     return False
 
 
@@ -212,36 +222,45 @@ def test_sigkill_at_random_moments(long_config, reference, tmp_path):
     out = tmp_path / "run"
     rng = random.Random(20240611)
     kills = []
-    # moments: random delays after launch (startup, stepping, queue switch), one as soon as an atomic
-    # write is in flight, one right after the driver announces the end (at the merge)
-    plan = ["random", "random", "write", "random", "random", "write", "random", "merge"]
-    for mode in plan:
+    cut_writes = 0
+    # moments: random delays after launch (startup, stepping, between states) alternating with kills
+    # the moment an atomic write is in flight; once 6 kills have landed, one right after the driver
+    # announces the end of the states (at the merge)
+    for attempt in range(16):
+        mode = "random" if attempt % 2 == 0 else "write"
+        if sum(hit for _, hit in kills) >= 6:
+            mode = "merge"
         proc = start("run", long_config, "--out", out, "--jobs", "2")
         if mode == "random":
-            delay = rng.uniform(0.5, 6.0)
+            delay = rng.uniform(0.5, 4.0)
             try:
                 proc.wait(timeout=delay)
             except subprocess.TimeoutExpired:
                 pass
             hit = proc.poll() is None
         elif mode == "write":
-            hit = _temp_file_appears(out, proc, 30)
-        else:  # merge
-            lines: list[str] = []
+            before = _temp_files(out)
+            hit = _kill_during_write(out, proc, 30)
+            proc.wait(timeout=60)
+            cut_writes += bool(_temp_files(out) - before)  # the write was cut: its temp file is left
+        else:
             seen = threading.Event()
 
             def watch():
                 for line in proc.stdout:
-                    lines.append(line)
                     if "state(s):" in line:
                         seen.set()
                         return
 
             threading.Thread(target=watch, daemon=True).start()
-            hit = seen.wait(60) and proc.poll() is None
+            hit = seen.wait(120) and proc.poll() is None
         _kill_group(proc)
         kills.append((mode, hit))
-    assert sum(hit for _, hit in kills) >= 5, kills
+        if mode == "merge":
+            break
+    assert sum(hit for mode, hit in kills if mode != "merge") >= 5, kills
+    assert any(hit for mode, hit in kills if mode == "write"), kills
+    assert cut_writes >= 1, f"no kill landed inside a write: {kills}"  # a temp file outlived its writer
     for _ in range(10):  # rerun until complete
         done = cli("run", long_config, "--out", out, "--jobs", "2")
         if done.returncode == 0:
@@ -258,6 +277,8 @@ def test_sigkill_at_random_moments(long_config, reference, tmp_path):
     assert len(frame) == len(FOLDERS) and frame["state_index"].is_unique
     pd.testing.assert_frame_equal(metrics_without_timing(out), reference, check_exact=True)
 
+    logs = "".join((out / "states" / f / "state.log").read_text() for f in FOLDERS)
+    assert "resuming from checkpoint at step" in logs  # the kills did cut states short
     leftovers = [p for p in out.rglob(".*.tmp")]
     assert not leftovers, leftovers
     for folder in FOLDERS:
@@ -288,15 +309,20 @@ def test_checkpoint_restore_bitwise_through_npz(tmp_path):
     digest = "test-digest"
     path = tmp_path / "ckpt.npz"
 
+    def advance(s, steps):  # the stepping of run_state: a step, then the steady-window bookkeeping
+        window = s.window_length()
+        for _ in range(steps):
+            dt = s.dt
+            s.step()
+            engine._accumulate(s, window, dt)
+
     sim = engine.CellSimulation.from_params(params, nominal)
-    for _ in range(700):  # past the first steady windows
-        sim.step()
-    assert len(sim._window.means) >= 1 and sim.rebuilds > 1
+    advance(sim, 700)  # past the first steady windows
+    assert len(sim._window.means) >= 1 and sim._window.sums[4] > 0 and sim.rebuilds > 1
     rio.write_checkpoint(path, sim.checkpoint(), digest)
     restored = engine.CellSimulation.restore(params, rio.read_checkpoint(path, digest))
-    for _ in range(400):
-        sim.step()
-        restored.step()
+    advance(sim, 400)
+    advance(restored, 400)
     for name in ("x", "v", "rho", "m", "l0", "area0", "acc", "turgor_filtered", "x_ref", "limiter_counts"):
         assert np.array_equal(getattr(sim, name), getattr(restored, name)), name
     for name in ("t", "dt", "h", "step_count", "turgor", "volume", "mass_delivered", "rebuilds", "limiter"):
