@@ -69,7 +69,7 @@ class NumericsSpec:
     cfl_force: float = 0.25
     cfl_spring: float = 0.3
     cfl_contact: float = 0.3
-    neighbour_skin: float = 0.25
+    neighbour_skin: float = 0.1
     continuity: str = "corrected"
     density_correction: str = "shepard"
     shepard_every: int = 20

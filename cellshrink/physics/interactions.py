@@ -14,70 +14,89 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from .coupling import contact_force, contact_stiffness
 from .fluid import continuity_rate, density_diffusion, eos_pressure, pressure_coefficient, viscous_coefficient
-from .kernel import kernel_f
+from .kernel import kernel_f_factor, kernel_f_q
+
+# Fused multiply-add contraction only: no reassociation, so sums stay in list order and results
+# stay independent of the thread count; NaN/inf semantics are kept for the non-finite checks.
+FAST = {"contract"}
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FAST)
 def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corrected, drho, fpair):
     """dρ_i/dt of every fluid particle (eq. F2, plus the δ-SPH term F7 when ``diffusion`` > 0).
 
     ``corrected``: dρ_i/dt = −ρ_i tr(G_i B_i⁻¹) with G_i = Σ_j V_j (v_j − v_i) ⊗ ∇_i W_ij and
     B_i = Σ_j V_j (x_j − x_i) ⊗ ∇_i W_ij (eq. F2c): the velocity divergence is exact for linear
-    velocity fields even where the kernel support is cut by the wall. Otherwise the standard
-    form Σ_j m_j (v_i − v_j)·∇_i W_ij.
+    velocity fields even where the kernel support is cut by the wall. Where B_i is near singular
+    (a particle with too few neighbours) the standard form is used instead. Otherwise the
+    standard form Σ_j m_j (v_i − v_j)·∇_i W_ij.
 
     Also stores the kernel gradient factor F_ij of every fluid–fluid list entry in ``fpair``
     (0 beyond the support), which :func:`pair_forces` reuses at the same positions.
     """
-    support2 = 4.0 * h * h
+    inv_h = 1.0 / h
+    factor = kernel_f_factor(h, kind)
+    vol = np.empty(n_fluid)
+    for i in prange(n_fluid):
+        vol[i] = m[i] / rho[i]
     for i in prange(n_fluid):
         dr = 0.0
         dd = 0.0
         rho_i = rho[i]
+        xi0 = x[i, 0]
+        xi1 = x[i, 1]
+        xi2 = x[i, 2]
+        vi0 = v[i, 0]
+        vi1 = v[i, 1]
+        vi2 = v[i, 2]
         g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
         b00 = b01 = b02 = b11 = b12 = b22 = 0.0
         for s in range(start[i], start[i + 1]):
             j = nbr[s]
             if j >= n_fluid:
                 continue
-            dx = x[i, 0] - x[j, 0]
-            dy = x[i, 1] - x[j, 1]
-            dz = x[i, 2] - x[j, 2]
+            dx = xi0 - x[j, 0]
+            dy = xi1 - x[j, 1]
+            dz = xi2 - x[j, 2]
             r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= support2:
-                fpair[s] = 0.0
-                continue
-            f = kernel_f(math.sqrt(r2), h, kind)
+            # F = 0 beyond the support 2h: such entries (list skin) add exact zeros below
+            f = kernel_f_q(math.sqrt(r2) * inv_h, factor, kind)
             fpair[s] = f
-            ux = v[i, 0] - v[j, 0]
-            uy = v[i, 1] - v[j, 1]
-            uz = v[i, 2] - v[j, 2]
-            dr += continuity_rate(m[j], f, ux * dx + uy * dy + uz * dz)
+            ux = vi0 - v[j, 0]
+            uy = vi1 - v[j, 1]
+            uz = vi2 - v[j, 2]
             if corrected:
-                w = -m[j] / rho[j] * f
-                g00 += w * ux * dx
-                g01 += w * ux * dy
-                g02 += w * ux * dz
-                g10 += w * uy * dx
-                g11 += w * uy * dy
-                g12 += w * uy * dz
-                g20 += w * uz * dx
-                g21 += w * uz * dy
-                g22 += w * uz * dz
-                b00 += w * dx * dx
-                b01 += w * dx * dy
-                b02 += w * dx * dz
-                b11 += w * dy * dy
-                b12 += w * dy * dz
-                b22 += w * dz * dz
+                # w (x_i − x_j) with w = −V_j F: the sums G and B of eq. F2c
+                w = -vol[j] * f
+                wx = w * dx
+                wy = w * dy
+                wz = w * dz
+                g00 += ux * wx
+                g01 += ux * wy
+                g02 += ux * wz
+                g10 += uy * wx
+                g11 += uy * wy
+                g12 += uy * wz
+                g20 += uz * wx
+                g21 += uz * wy
+                g22 += uz * wz
+                b00 += dx * wx
+                b01 += dx * wy
+                b02 += dx * wz
+                b11 += dy * wy
+                b12 += dy * wz
+                b22 += dz * wz
+            else:
+                dr += continuity_rate(m[j], f, ux * dx + uy * dy + uz * dz)
             if diffusion > 0.0:
                 dd += density_diffusion(m[j], rho_i, rho[j], f, diffusion)
         if corrected:
-            # inverse of the symmetric B by cofactors; fall back to the standard form if singular
+            # inverse of the symmetric B by cofactors; the standard form if B is near singular
             c00 = b11 * b22 - b12 * b12
             c01 = b02 * b12 - b01 * b22
             c02 = b01 * b12 - b02 * b11
@@ -91,6 +110,13 @@ def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corr
                        + g10 * c01 + g11 * c11 + g12 * c12
                        + g20 * c02 + g21 * c12 + g22 * c22) / det
                 dr = -rho_i * div
+            else:
+                for s in range(start[i], start[i + 1]):
+                    j = nbr[s]
+                    if j < n_fluid and fpair[s] != 0.0:
+                        dr += continuity_rate(m[j], fpair[s], (vi0 - v[j, 0]) * (xi0 - x[j, 0])
+                                              + (vi1 - v[j, 1]) * (xi1 - x[j, 1])
+                                              + (vi2 - v[j, 2]) * (xi2 - x[j, 2]))
         drho[i] = dr + dd
 
 
@@ -106,7 +132,7 @@ def pressure_terms(rho, n_fluid, rho0, modulus, clamp_pressure, pressure_floor, 
         inv_rho[i] = inv
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FAST)
 def pair_forces(x, v, m, n_fluid, start, nbr, fpair, h, mu, p_over_rho2, inv_rho, r0, rc, d_rep, d_att,
                 acc, fcontact, kcontact):
     """Evaluate the pair forces (eqs. F4, F5, C1) at the positions of the last :func:`continuity_rates`.
@@ -142,9 +168,7 @@ def pair_forces(x, v, m, n_fluid, start, nbr, fpair, h, mu, p_over_rho2, inv_rho
             dy = xi1 - x[j, 1]
             dz = xi2 - x[j, 2]
             if fluid_i and j < n_fluid:
-                f = fpair[s]
-                if f == 0.0:
-                    continue
+                f = fpair[s]  # 0 beyond the support: the terms below vanish exactly
                 r2 = dx * dx + dy * dy + dz * dz
                 vx = v[i, 0] - v[j, 0]
                 vy = v[i, 1] - v[j, 1]

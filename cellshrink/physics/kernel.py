@@ -33,16 +33,30 @@ def kernel_w(r: float, h: float, kind: int) -> float:
 
 
 @njit(cache=True, inline="always")
-def kernel_f(r: float, h: float, kind: int) -> float:
-    """F = (1/r) dW/dr, finite at r = 0. Wendland C2: −105/(16π h⁵)(1 − q/2)³."""
-    q = r / h
+def kernel_f_factor(h: float, kind: int) -> float:
+    """Prefactor of F for smoothing length h: Wendland C2 −105/(16π h⁵), cubic spline 1/(π h⁵).
+    Loops compute it once per call and pass it to :func:`kernel_f_q`."""
+    if kind == WENDLAND_C2:
+        return -105.0 / (16.0 * math.pi * h**5)
+    return 1.0 / (math.pi * h**5)
+
+
+@njit(cache=True, inline="always")
+def kernel_f_q(q: float, factor: float, kind: int) -> float:
+    """F at q = r/h given ``factor`` = :func:`kernel_f_factor` (h); 0 for q ≥ 2.
+    Branch-free for Wendland C2 (the neighbour loops then run without mispredicted branches)."""
+    if kind == WENDLAND_C2:
+        t = max(1.0 - 0.5 * q, 0.0)
+        return factor * t * t * t
     if q >= 2.0:
         return 0.0
-    if kind == WENDLAND_C2:
-        t = 1.0 - 0.5 * q
-        return -105.0 / (16.0 * math.pi * h**5) * t * t * t
-    sigma = 1.0 / (math.pi * h**5)
     if q < 1.0:
-        return sigma * (-3.0 + 2.25 * q)
+        return factor * (-3.0 + 2.25 * q)
     t = 2.0 - q
-    return -sigma * 0.75 * t * t / q
+    return -factor * 0.75 * t * t / q
+
+
+@njit(cache=True, inline="always")
+def kernel_f(r: float, h: float, kind: int) -> float:
+    """F = (1/r) dW/dr, finite at r = 0. Wendland C2: −105/(16π h⁵)(1 − q/2)³."""
+    return kernel_f_q(r / h, kernel_f_factor(h, kind), kind)

@@ -9,8 +9,8 @@ sorted ascending; the list is symmetric and has no length cap.
 
 Build: points are binned into cubic cells of side ``max(cutoff) / SUB`` by a
 counting sort, positions are copied into cell order (structure of arrays),
-and a two-pass (count, fill) scan of the surrounding cells produces the CSR
-arrays.  Cells are numbered x-fastest, so each stencil row (fixed y, z) is one
+a first pass counts each particle's candidates (the stencil cells' occupancy, no
+distance test) as its capacity, and one distance-testing pass fills the CSR arrays.  Cells are numbered x-fastest, so each stencil row (fixed y, z) is one
 contiguous range of the sorted array; rows farther than the cutoff are
 skipped and each row's x range is trimmed to the cutoff sphere
 (conservatively, so no pair is ever missed).  Slices are sorted for free by a
@@ -105,8 +105,8 @@ def _gap(u, c):
 def _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
           cff2, cfw2, rc_f, rc_w, out, off, write):
     """Visit the cells around sorted slot ``p``; return its neighbour count
-    and, if ``write``, store the neighbours at ``out[off:off+count]`` (plus
-    one scratch store at ``out[off+count]``)."""
+    and, if ``write``, store the neighbours at ``out[off:off+count]`` (stores
+    land below ``off`` + the number of candidates)."""
     xi = xs[0, p]
     yi = xs[1, p]
     zi = xs[2, p]
@@ -150,42 +150,62 @@ def _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
 
 
 @njit(cache=True, parallel=True)
-def _count_pass(xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
-                cff2, cfw2, rc_f, rc_w):
-    """Pass 1: number of neighbours of each particle (original indexing)."""
+def _candidate_pass(xs, ws, cell_start, lo, inv_h, nx, ny, nz, rc_f, rc_w):
+    """Pass 1: number of candidates each sorted slot will scan (the stencil of :func:`_scan`
+    without the distance tests) -- an upper bound on its neighbour count, used as its capacity."""
     n = xs.shape[1]
-    cnt = np.empty(n, np.int64)
-    dummy = np.empty(1, np.int32)
+    cap = np.empty(n, np.int64)
     for p in prange(n):
-        cnt[order[p]] = _scan(p, xs, ws, cell_start, order, lo, inv_h,
-                              nx, ny, nz, cff2, cfw2, rc_f, rc_w,
-                              dummy, 0, False)
-    return cnt
+        ux, cx = _cell_coord(xs[0, p], lo[0], inv_h, nx)
+        uy, cy = _cell_coord(xs[1, p], lo[1], inv_h, ny)
+        uz, cz = _cell_coord(xs[2, p], lo[2], inv_h, nz)
+        rc = rc_w if ws[p] != 0 else rc_f
+        rc2 = rc * rc
+        k = 0
+        for z in range(max(int(uz - rc), 0), min(int(uz + rc), nz - 1) + 1):
+            gz = _gap(uz, z)
+            for y in range(max(int(uy - rc), 0), min(int(uy + rc), ny - 1) + 1):
+                gy = _gap(uy, y)
+                r2 = rc2 - gy * gy - gz * gz
+                if r2 < 0.0:
+                    continue
+                rx = math.sqrt(r2)
+                base = (z * ny + y) * nx
+                x0 = max(int(ux - rx), 0)
+                x1 = min(int(ux + rx), nx - 1)
+                k += cell_start[base + x1 + 1] - cell_start[base + x0]
+        cap[p] = k
+    return cap
 
 
 @njit(cache=True, parallel=True)
 def _fill_pass(xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
-               cff2, cfw2, rc_f, rc_w, start):
-    """Pass 2: neighbours of particle i in traversal order, stored at
-    ``tmp[start[i]+i : start[i+1]+i]`` (one scratch slot per particle)."""
+               cff2, cfw2, rc_f, rc_w, cap_start):
+    """Pass 2: neighbours of sorted slot p in traversal order, stored at
+    ``tmp[cap_start[p] : cap_start[p] + cnt[order[p]]]`` (capacity from :func:`_candidate_pass`);
+    returns ``tmp`` and the neighbour counts ``cnt`` (original indexing)."""
     n = xs.shape[1]
-    tmp = np.empty(start[n] + n, np.int32)
+    tmp = np.empty(cap_start[n], np.int32)
+    cnt = np.empty(n, np.int64)
     for p in prange(n):
-        i = order[p]
-        _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
-              cff2, cfw2, rc_f, rc_w, tmp, start[i] + i, True)
-    return tmp
+        cnt[order[p]] = _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
+                              cff2, cfw2, rc_f, rc_w, tmp, cap_start[p], True)
+    return tmp, cnt
 
 
 @njit(cache=True)
-def _transpose(tmp, start):
-    """CSR transpose of the padded ``tmp``. As the list is symmetric, this yields the same list with
-    every slice sorted ascending (sources are visited in increasing index)."""
+def _transpose(tmp, cap_start, order, start):
+    """CSR transpose of the per-slot runs of ``tmp``. As the list is symmetric, this yields the same
+    list with every slice sorted ascending (sources are visited in increasing index)."""
     n = start.shape[0] - 1
+    slot = np.empty(n, np.int64)
+    for p in range(n):
+        slot[order[p]] = p
     pos = start[:n].copy()
     nbr = np.empty(start[n], np.int32)
     for j in range(n):
-        for e in range(start[j] + j, start[j + 1] + j):
+        first = cap_start[slot[j]]
+        for e in range(first, first + start[j + 1] - start[j]):
             i = tmp[e]
             nbr[pos[i]] = j
             pos[i] += 1
@@ -283,8 +303,10 @@ def build_neighbour_list(x, is_wall, cutoff_ff, cutoff_fw):
     cell_start, order, xs, ws = _cell_sort(x, w, lo, inv_h, nx, ny, nz)
     args = (xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
             cff * cff, cfw * cfw, rc_f, rc_w)
-    start = _exclusive_sum(_count_pass(*args))
-    nbr = _transpose(_fill_pass(*args, start), start)
+    cap_start = _exclusive_sum(_candidate_pass(xs, ws, cell_start, lo, inv_h, nx, ny, nz, rc_f, rc_w))
+    tmp, cnt = _fill_pass(*args, cap_start)
+    start = _exclusive_sum(cnt)
+    nbr = _transpose(tmp, cap_start, order, start)
     return start, nbr, nx * ny * nz
 
 
