@@ -26,8 +26,11 @@ RESOLUTIONS = {3: "~1.3k", 4: "~8.5k", 5: "~58k"}
 DEFAULT_CASES = ["3:1", "3:2", "4:1", "4:2", "5:1", "5:2"]
 
 
-def run_case(subdivisions: int, threads: int, steps: int, steady: bool, fluid_spacing_factor: float | None) -> dict:
-    """Time ``steps`` steps of a fresh apple cell (after a warm-up), in this process."""
+def run_case(subdivisions: int, threads: int, steps: int, warmup: int, steady: bool,
+             fluid_spacing_factor: float | None) -> dict:
+    """Time ``steps`` steps of a fresh apple cell after ``warmup`` steps, in this process. The first
+    few hundred steps from the layout are a transient (the pressure builds up, the list is
+    rebuilt often) and are not what a run to steady state spends most of its steps on."""
     import numba
 
     numba.set_num_threads(threads)
@@ -39,7 +42,7 @@ def run_case(subdivisions: int, threads: int, steps: int, steady: bool, fluid_sp
         resolution["fluid_spacing_factor"] = fluid_spacing_factor
     params = ModelParams.for_food("apple", resolution=resolution)
     sim = CellSimulation.from_params(params, 1.0)
-    for _ in range(20):  # JIT compile and warm caches
+    for _ in range(warmup):  # JIT compile, warm caches, leave the start-up transient
         sim.step()
     n = sim.x.shape[0]
     pairs0, rebuilds0 = sim.pair_evaluations, sim.rebuilds
@@ -54,6 +57,7 @@ def run_case(subdivisions: int, threads: int, steps: int, steady: bool, fluid_sp
         "n_wall": sim.n_wall,
         "n_particles": n,
         "steps": steps,
+        "warmup_steps": warmup,
         "wall_time_s": wall,
         "time_per_step_s": wall / steps,
         "particle_steps_per_s": n * steps / wall,
@@ -66,7 +70,7 @@ def run_case(subdivisions: int, threads: int, steps: int, steady: bool, fluid_sp
     }
     if steady:
         result = run_state(params, 1.0)
-        out.update(steady_converged=result.converged, steady_steps=result.stats["steps"],
+        out.update(steady_converged=bool(result.converged), steady_steps=int(result.stats["steps"]), steady_rebuilds=int(result.stats["rebuilds"]),
                    steady_sim_time_s=result.stats["sim_time_s"], steady_wall_time_s=result.stats["wall_time_s"],
                    steady_particle_steps_per_s=result.stats["particle_steps_per_s"])
     return out
@@ -77,6 +81,7 @@ def main() -> int:
     ap.add_argument("--cases", default=",".join(DEFAULT_CASES),
                     help="comma list of SUBDIVISIONS:THREADS (default %(default)s)")
     ap.add_argument("--steps", type=int, default=300, help="timed steps per case")
+    ap.add_argument("--warmup", type=int, default=500, help="untimed steps before the timed ones")
     ap.add_argument("--steady", action="store_true",
                     help="also run one fresh state to steady state for each case with subdivisions 4")
     ap.add_argument("--output", type=Path, default=Path("benchmark.json"))
@@ -86,14 +91,15 @@ def main() -> int:
 
     if args.one:
         sub, thr, steady = args.one.split(":")
-        print(json.dumps(run_case(int(sub), int(thr), args.steps, steady == "1", args.fluid_spacing_factor)))
+        print(json.dumps(run_case(int(sub), int(thr), args.steps, args.warmup, steady == "1", args.fluid_spacing_factor)))
         return 0
 
     rows = []
     for case in args.cases.split(","):
         sub, thr = (int(v) for v in case.split(":"))
         steady = "1" if (args.steady and sub == 4) else "0"
-        cmd = [sys.executable, __file__, "--one", f"{sub}:{thr}:{steady}", "--steps", str(args.steps)]
+        cmd = [sys.executable, __file__, "--one", f"{sub}:{thr}:{steady}", "--steps", str(args.steps),
+               "--warmup", str(args.warmup)]
         if args.fluid_spacing_factor:
             cmd += ["--fluid-spacing-factor", str(args.fluid_spacing_factor)]
         env = dict(os.environ, NUMBA_NUM_THREADS=str(max(thr, 1)))
@@ -110,7 +116,8 @@ def main() -> int:
                 f"neighbours {row['mean_neighbours']:.1f}, dt {row['dt_s']:.3g} s [{row['dt_limiter']}]")
         if "steady_wall_time_s" in row:
             line += (f"; steady state {'converged' if row['steady_converged'] else 'NOT converged'} in "
-                     f"{row['steady_steps']} steps, {row['steady_wall_time_s']:.0f} s wall")
+                     f"{row['steady_steps']} steps, {row['steady_wall_time_s']:.0f} s wall, "
+                     f"{row['steady_particle_steps_per_s'] / 1e6:.3f} M particle-steps/s over the run")
         print(line, flush=True)
 
     # cost per step against particle count (linear scaling check)
@@ -125,8 +132,8 @@ def main() -> int:
             ratio_n = b["n_particles"] / a["n_particles"]
             scaling[f"{thr}t:{a['n_particles']}->{b['n_particles']}"] = {
                 "time_ratio": ratio_t, "particle_ratio": ratio_n, "cost_per_particle_ratio": ratio_t / ratio_n}
-            print(f"threads={thr}: N x{ratio_n:.2f} -> step time x{ratio_t:.2f} "
-                  f"(per-particle cost x{ratio_t / ratio_n:.2f})")
+            print(f"threads={thr}: N {a['n_particles']} -> {b['n_particles']} (x{ratio_n:.2f}): step time "
+                  f"x{ratio_t:.2f}, cost per particle-step x{ratio_t / ratio_n:.2f}")
     report = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
                           "python": platform.python_version()},
               "cases": rows, "scaling": scaling}

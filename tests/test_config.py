@@ -150,3 +150,11 @@ def test_shipped_configs_resolve(food):
         assert rc.params.cell == preset.cell
         assert rc.params.resolution.wall_subdivisions == 4
         assert rc.states == (1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
+
+
+@pytest.mark.parametrize("food", ["apple", "carrot", "grape"])
+def test_food_configs_run_the_verified_defaults(food):
+    """The food configs write their physics out for the reader; every value must be the engine
+    default that docs/model.md §11 verified, so the sweep runs what was checked."""
+    resolved = resolve_config(CONFIGS / f"{food}.toml").params
+    assert resolved == ModelParams.for_food(food)

@@ -132,6 +132,56 @@ def pressure_terms(rho, n_fluid, rho0, modulus, clamp_pressure, pressure_floor, 
         inv_rho[i] = inv
 
 
+@njit(cache=True, inline="always", fastmath=FAST)
+def _pair_sums(i, x, v, m, n_fluid, start, nbr, fpair, mu, p_over_rho2, inv_rho, eps2, r0, rc, rc2, d_rep,
+               d_att):
+    """Sums over the list slice of particle i: SPH acceleration, contact force, contact stiffness."""
+    ax = 0.0
+    ay = 0.0
+    az = 0.0
+    cx = 0.0
+    cy = 0.0
+    cz = 0.0
+    ks = 0.0
+    xi0 = x[i, 0]
+    xi1 = x[i, 1]
+    xi2 = x[i, 2]
+    fluid_i = i < n_fluid
+    pr_i = 0.0
+    ir_i = 0.0
+    if fluid_i:
+        pr_i = p_over_rho2[i]
+        ir_i = inv_rho[i]
+    for s in range(start[i], start[i + 1]):
+        j = nbr[s]
+        dx = xi0 - x[j, 0]
+        dy = xi1 - x[j, 1]
+        dz = xi2 - x[j, 2]
+        if fluid_i and j < n_fluid:
+            f = fpair[s]  # 0 beyond the support: the terms below vanish exactly
+            r2 = dx * dx + dy * dy + dz * dz
+            vx = v[i, 0] - v[j, 0]
+            vy = v[i, 1] - v[j, 1]
+            vz = v[i, 2] - v[j, 2]
+            cp = pressure_coefficient(m[j], pr_i, p_over_rho2[j], f)
+            cv = viscous_coefficient(m[j], mu, ir_i, inv_rho[j], f, r2, eps2)
+            ax += cp * dx + cv * vx
+            ay += cp * dy + cv * vy
+            az += cp * dz + cv * vz
+        else:
+            # one of the pair is wall (the list holds no wall–wall pairs)
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 >= rc2:
+                continue
+            r = math.sqrt(r2)
+            c = contact_force(r, r0, rc, d_rep, d_att) / r
+            cx += c * dx
+            cy += c * dy
+            cz += c * dz
+            ks += contact_stiffness(r, r0, rc, d_rep, d_att)
+    return ax, ay, az, cx, cy, cz, ks
+
+
 @njit(cache=True, parallel=True, fastmath=FAST)
 def pair_forces(x, v, m, n_fluid, start, nbr, fpair, h, mu, p_over_rho2, inv_rho, r0, rc, d_rep, d_att,
                 acc, fcontact, kcontact):
@@ -145,50 +195,21 @@ def pair_forces(x, v, m, n_fluid, start, nbr, fpair, h, mu, p_over_rho2, inv_rho
     n = x.shape[0]
     eps2 = 0.01 * h * h
     rc2 = rc * rc
-    for i in prange(n):
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        cx = 0.0
-        cy = 0.0
-        cz = 0.0
-        ks = 0.0
-        xi0 = x[i, 0]
-        xi1 = x[i, 1]
-        xi2 = x[i, 2]
-        fluid_i = i < n_fluid
-        pr_i = 0.0
-        ir_i = 0.0
-        if fluid_i:
-            pr_i = p_over_rho2[i]
-            ir_i = inv_rho[i]
-        for s in range(start[i], start[i + 1]):
-            j = nbr[s]
-            dx = xi0 - x[j, 0]
-            dy = xi1 - x[j, 1]
-            dz = xi2 - x[j, 2]
-            if fluid_i and j < n_fluid:
-                f = fpair[s]  # 0 beyond the support: the terms below vanish exactly
-                r2 = dx * dx + dy * dy + dz * dz
-                vx = v[i, 0] - v[j, 0]
-                vy = v[i, 1] - v[j, 1]
-                vz = v[i, 2] - v[j, 2]
-                cp = pressure_coefficient(m[j], pr_i, p_over_rho2[j], f)
-                cv = viscous_coefficient(m[j], mu, ir_i, inv_rho[j], f, r2, eps2)
-                ax += cp * dx + cv * vx
-                ay += cp * dy + cv * vy
-                az += cp * dz + cv * vz
-            else:
-                # one of the pair is wall (the list holds no wall–wall pairs)
-                r2 = dx * dx + dy * dy + dz * dz
-                if r2 >= rc2:
-                    continue
-                r = math.sqrt(r2)
-                c = contact_force(r, r0, rc, d_rep, d_att) / r
-                cx += c * dx
-                cy += c * dy
-                cz += c * dz
-                ks += contact_stiffness(r, r0, rc, d_rep, d_att)
+    # fluid and wall particles in two loops: each is split evenly over the threads (a wall particle
+    # has a few contact pairs, a fluid one ~60 list entries)
+    for i in prange(n_fluid):
+        ax, ay, az, cx, cy, cz, ks = _pair_sums(i, x, v, m, n_fluid, start, nbr, fpair, mu, p_over_rho2, inv_rho,
+                                                eps2, r0, rc, rc2, d_rep, d_att)
+        acc[i, 0] = ax
+        acc[i, 1] = ay
+        acc[i, 2] = az
+        fcontact[i, 0] = cx
+        fcontact[i, 1] = cy
+        fcontact[i, 2] = cz
+        kcontact[i] = ks
+    for i in prange(n_fluid, n):
+        ax, ay, az, cx, cy, cz, ks = _pair_sums(i, x, v, m, n_fluid, start, nbr, fpair, mu, p_over_rho2, inv_rho,
+                                                eps2, r0, rc, rc2, d_rep, d_att)
         acc[i, 0] = ax
         acc[i, 1] = ay
         acc[i, 2] = az
