@@ -641,5 +641,5 @@ def run_state(params: ModelParams, nominal: float, *, start: str | None = None,
     final = sim.snapshot()
     if on_snapshot is not None:
         on_snapshot(final)
-    return StateResult(nominal=nominal, converged=converged, status=status, metrics=metrics, stats=stats,
+    return StateResult(nominal=nominal, converged=bool(converged), status=status, metrics=metrics, stats=stats,
                        history={k: np.asarray(v) for k, v in hist.items()}, final=final, bonds=sim.bonds + sim.n_fluid)

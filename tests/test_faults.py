@@ -29,6 +29,8 @@ from cellshrink.io import results as rio
 
 vtk = pytest.importorskip("vtk")
 
+from readers import pvd_entries, read_vtk  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "configs" / "smoke.toml"
 TIMING_COLUMNS = ["wall_time_s", "particle_steps_per_s"]
@@ -201,23 +203,6 @@ def _kill_group(proc: subprocess.Popen) -> None:
     proc.communicate(timeout=60)
 
 
-def _vtk_read(path: Path):
-    reader = vtk.vtkXMLUnstructuredGridReader() if path.suffix == ".vtu" else vtk.vtkXMLPolyDataReader()
-    errors = []
-    reader.AddObserver("ErrorEvent", lambda obj, event: errors.append(event))
-    reader.SetFileName(str(path))
-    reader.Update()
-    assert not errors, f"{path}: vtk reported an error"
-    return reader.GetOutput()
-
-
-def _pvd_entries(path: Path) -> list[tuple[float, str]]:
-    import xml.etree.ElementTree as ET
-
-    root = ET.parse(path).getroot()  # raises on a half-written file
-    return [(float(ds.get("timestep")), ds.get("file")) for ds in root.iter("DataSet")]
-
-
 def test_sigkill_at_random_moments(long_config, reference, tmp_path):
     out = tmp_path / "run"
     rng = random.Random(20240611)
@@ -289,11 +274,11 @@ def test_sigkill_at_random_moments(long_config, reference, tmp_path):
         dumps = sorted(sdir.glob("*.vtu")) + sorted(sdir.glob("*.vtp"))
         assert (sdir / "final.vtu") in dumps and (sdir / "final.vtp") in dumps
         for path in dumps:
-            data = _vtk_read(path)
+            data = read_vtk(path)
             assert data.GetNumberOfPoints() == n, path
             assert data.GetPointData().GetArray("pressure").GetNumberOfTuples() == n, path
         for pvd, ext in (("particles_vtu.pvd", "vtu"), ("particles_vtp.pvd", "vtp")):
-            entries = _pvd_entries(sdir / pvd)
+            entries = pvd_entries(sdir / pvd)
             files = [f for _, f in entries]
             times = [t for t, _ in entries]
             assert times == sorted(times) and len(set(files)) == len(files), (folder, pvd)
@@ -404,7 +389,7 @@ def test_crashing_worker_fails_its_state_only(tmp_path, mode):
         assert "non-finite" in failed["message"] and "at step 300" in failed["message"], failed
         n = json.loads((good / "result.json").read_text())["stats"]["n_wall"]
         for name in ("failure.vtu", "failure.vtp"):
-            data = _vtk_read(bad / name)
+            data = read_vtk(bad / name)
             assert data.GetNumberOfPoints() > n
             assert data.GetPointData().GetArray("velocity").GetNumberOfComponents() == 3
     else:

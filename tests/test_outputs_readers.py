@@ -10,7 +10,6 @@ import json
 import os
 import subprocess
 import sys
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +18,8 @@ import pytest
 
 vtk = pytest.importorskip("vtk")
 from vtk.util.numpy_support import vtk_to_numpy  # noqa: E402
+
+from readers import pvd_entries, read_vtk  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "configs" / "smoke.toml"
@@ -55,18 +56,8 @@ def counts(sdir: Path) -> tuple[int, int]:
     return stats["n_fluid"], stats["n_wall"]
 
 
-def read_vtk(path: Path):
-    reader = vtk.vtkXMLUnstructuredGridReader() if path.suffix == ".vtu" else vtk.vtkXMLPolyDataReader()
-    errors = []
-    reader.AddObserver("ErrorEvent", lambda obj, event: errors.append(event))
-    reader.SetFileName(str(path))
-    reader.Update()
-    assert not errors, path
-    return reader.GetOutput()
-
-
 def pvd_files(path: Path) -> list[str]:
-    return [ds.get("file") for ds in ET.parse(path).getroot().iter("DataSet")]
+    return [name for _, name in pvd_entries(path)]
 
 
 def test_every_vtu_and_pvd_with_vtk(sweep):

@@ -133,9 +133,9 @@ def pressure_terms(rho, n_fluid, rho0, modulus, clamp_pressure, pressure_floor, 
 
 
 @njit(cache=True, inline="always", fastmath=FAST)
-def _pair_sums(i, x, v, m, n_fluid, start, nbr, fpair, mu, p_over_rho2, inv_rho, eps2, r0, rc, rc2, d_rep,
-               d_att):
-    """Sums over the list slice of particle i: SPH acceleration, contact force, contact stiffness."""
+def _pair_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, mu, p_over_rho2, inv_rho, eps2, r0, rc, rc2, d_rep,
+                    d_att, acc, fcontact, kcontact):
+    """Sums over the list slice of particle i, stored in acc[i], fcontact[i], kcontact[i]."""
     ax = 0.0
     ay = 0.0
     az = 0.0
@@ -179,7 +179,13 @@ def _pair_sums(i, x, v, m, n_fluid, start, nbr, fpair, mu, p_over_rho2, inv_rho,
             cy += c * dy
             cz += c * dz
             ks += contact_stiffness(r, r0, rc, d_rep, d_att)
-    return ax, ay, az, cx, cy, cz, ks
+    acc[i, 0] = ax
+    acc[i, 1] = ay
+    acc[i, 2] = az
+    fcontact[i, 0] = cx
+    fcontact[i, 1] = cy
+    fcontact[i, 2] = cz
+    kcontact[i] = ks
 
 
 @njit(cache=True, parallel=True, fastmath=FAST)
@@ -198,22 +204,8 @@ def pair_forces(x, v, m, n_fluid, start, nbr, fpair, h, mu, p_over_rho2, inv_rho
     # fluid and wall particles in two loops: each is split evenly over the threads (a wall particle
     # has a few contact pairs, a fluid one ~60 list entries)
     for i in prange(n_fluid):
-        ax, ay, az, cx, cy, cz, ks = _pair_sums(i, x, v, m, n_fluid, start, nbr, fpair, mu, p_over_rho2, inv_rho,
-                                                eps2, r0, rc, rc2, d_rep, d_att)
-        acc[i, 0] = ax
-        acc[i, 1] = ay
-        acc[i, 2] = az
-        fcontact[i, 0] = cx
-        fcontact[i, 1] = cy
-        fcontact[i, 2] = cz
-        kcontact[i] = ks
+        _pair_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, mu, p_over_rho2, inv_rho, eps2, r0, rc, rc2, d_rep,
+                        d_att, acc, fcontact, kcontact)
     for i in prange(n_fluid, n):
-        ax, ay, az, cx, cy, cz, ks = _pair_sums(i, x, v, m, n_fluid, start, nbr, fpair, mu, p_over_rho2, inv_rho,
-                                                eps2, r0, rc, rc2, d_rep, d_att)
-        acc[i, 0] = ax
-        acc[i, 1] = ay
-        acc[i, 2] = az
-        fcontact[i, 0] = cx
-        fcontact[i, 1] = cy
-        fcontact[i, 2] = cz
-        kcontact[i] = ks
+        _pair_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, mu, p_over_rho2, inv_rho, eps2, r0, rc, rc2, d_rep,
+                        d_att, acc, fcontact, kcontact)

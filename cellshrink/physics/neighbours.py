@@ -103,9 +103,10 @@ def _gap(u, c):
 
 @njit(cache=True, inline="always")
 def _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
-          cff2, cfw2, rc_f, rc_w, out, off, write):
-    """Visit the cells around sorted slot ``p``; return its neighbour count
-    and, if ``write``, store the neighbours at ``out[off:off+count]`` (stores
+          cff2, cfw2, rc_f, rc_w, out, off, candidates_only):
+    """Visit the cells around sorted slot ``p``. With ``candidates_only``, return
+    the number of candidates in its stencil rows (no distance test); otherwise
+    store its neighbours at ``out[off:off+count]`` and return ``count`` (stores
     land below ``off`` + the number of candidates)."""
     xi = xs[0, p]
     yi = xs[1, p]
@@ -136,45 +137,31 @@ def _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
             base = (z * ny + y) * nx
             x0 = max(int(ux - rx), 0)
             x1 = min(int(ux + rx), nx - 1)
+            if candidates_only:
+                k += cell_start[base + x1 + 1] - cell_start[base + x0]
+                continue
             for q in range(cell_start[base + x0], cell_start[base + x1 + 1]):
                 c2 = c2w if ws[q] != 0 else c2f
                 dx = xs[0, q] - xi
                 dy = xs[1, q] - yi
                 dz = xs[2, q] - zi
                 hit = (dx * dx + dy * dy + dz * dz < c2) & (q != p)
-                if write:
-                    # Branch-free: always store, advance only on a hit.
-                    out[off + k] = order[q]
+                # Branch-free: always store, advance only on a hit.
+                out[off + k] = order[q]
                 k += hit
     return k
 
 
 @njit(cache=True, parallel=True)
-def _candidate_pass(xs, ws, cell_start, lo, inv_h, nx, ny, nz, rc_f, rc_w):
-    """Pass 1: number of candidates each sorted slot will scan (the stencil of :func:`_scan`
-    without the distance tests) -- an upper bound on its neighbour count, used as its capacity."""
+def _candidate_pass(xs, ws, cell_start, order, lo, inv_h, nx, ny, nz, cff2, cfw2, rc_f, rc_w):
+    """Pass 1: number of candidates each sorted slot will scan -- an upper bound on its
+    neighbour count, used as its capacity in :func:`_fill_pass`."""
     n = xs.shape[1]
     cap = np.empty(n, np.int64)
+    dummy = np.empty(1, np.int32)
     for p in prange(n):
-        ux, cx = _cell_coord(xs[0, p], lo[0], inv_h, nx)
-        uy, cy = _cell_coord(xs[1, p], lo[1], inv_h, ny)
-        uz, cz = _cell_coord(xs[2, p], lo[2], inv_h, nz)
-        rc = rc_w if ws[p] != 0 else rc_f
-        rc2 = rc * rc
-        k = 0
-        for z in range(max(int(uz - rc), 0), min(int(uz + rc), nz - 1) + 1):
-            gz = _gap(uz, z)
-            for y in range(max(int(uy - rc), 0), min(int(uy + rc), ny - 1) + 1):
-                gy = _gap(uy, y)
-                r2 = rc2 - gy * gy - gz * gz
-                if r2 < 0.0:
-                    continue
-                rx = math.sqrt(r2)
-                base = (z * ny + y) * nx
-                x0 = max(int(ux - rx), 0)
-                x1 = min(int(ux + rx), nx - 1)
-                k += cell_start[base + x1 + 1] - cell_start[base + x0]
-        cap[p] = k
+        cap[p] = _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
+                       cff2, cfw2, rc_f, rc_w, dummy, 0, True)
     return cap
 
 
@@ -189,7 +176,7 @@ def _fill_pass(xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
     cnt = np.empty(n, np.int64)
     for p in prange(n):
         cnt[order[p]] = _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
-                              cff2, cfw2, rc_f, rc_w, tmp, cap_start[p], True)
+                              cff2, cfw2, rc_f, rc_w, tmp, cap_start[p], False)
     return tmp, cnt
 
 
@@ -303,7 +290,7 @@ def build_neighbour_list(x, is_wall, cutoff_ff, cutoff_fw):
     cell_start, order, xs, ws = _cell_sort(x, w, lo, inv_h, nx, ny, nz)
     args = (xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
             cff * cff, cfw * cfw, rc_f, rc_w)
-    cap_start = _exclusive_sum(_candidate_pass(xs, ws, cell_start, lo, inv_h, nx, ny, nz, rc_f, rc_w))
+    cap_start = _exclusive_sum(_candidate_pass(*args))
     tmp, cnt = _fill_pass(*args, cap_start)
     start = _exclusive_sum(cnt)
     nbr = _transpose(tmp, cap_start, order, start)
