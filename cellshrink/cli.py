@@ -153,7 +153,7 @@ def validate(config: Path = ConfigArg, overrides: Optional[List[str]] = SetOpt) 
     except Exception as err:  # the config passed validation but the engine cannot lay it out
         raise _error(f"{config}: the fresh state cannot be set up: {err}") from None
     dt, limiter = sim.dt, sim.limiter
-    rate = 1e6  # assumed particle-steps per second for the estimate
+    rate = 9e5  # particle-steps/s of one thread at the default resolution (README, Performance)
     total_steps = 0
     rows = []
     for x in run_config.states:
@@ -180,7 +180,7 @@ def validate(config: Path = ConfigArg, overrides: Optional[List[str]] = SetOpt) 
     seconds = total_steps * n_total / rate
     typer.echo(f"  estimated cost    ~{total_steps} steps in total (about {p.steady.min_windows + 1} windows "
                f"per state, capped at steady.max_steps = {p.steady.max_steps}); ~{seconds:.3g} s of CPU "
-               f"assuming {rate:.0e} particle-steps/s (one thread)")
+               f"assuming {rate:.2g} particle-steps/s (one thread)")
     typer.echo(f"  output            dump_every {run_config.output.dump_every}, checkpoint every "
                f"{run_config.output.checkpoint_every_s:g} s, {run_config.output.threads_per_worker} thread(s)/worker")
 

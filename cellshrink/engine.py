@@ -142,6 +142,7 @@ class CellSimulation:
     def __init__(self, params: ModelParams, targets: StateTargets):
         self.params = params
         self.targets = targets
+        self.wall_damping = params.derived.wall_damping  # γ per bond at this resolution (D9)
 
     # ------------------------------------------------------------------ setup (§3)
     @classmethod
@@ -279,7 +280,7 @@ class CellSimulation:
         pair_forces(self.x, self.v, self.m, nf, self.nl_start, self.nl, self.fpair, self.h,
                     p.fluid.viscosity_pa_s, self.p_over_rho2, self.inv_rho,
                     self.r0, self.rc, self.d_rep, self.d_att, self.acc_sph, self.fcontact, self.kcontact)
-        gamma_explicit = p.wall.damping_n_s_m if p.wall.dashpot == "explicit" else 0.0
+        gamma_explicit = self.wall_damping if p.wall.dashpot == "explicit" else 0.0
         wall_bond_forces(self.x, self.v, nf, self.bonds, self.l0, self.area0, self.inc_start, self.inc_bond,
                          self.inc_other, p.cell.wall_shear_modulus_pa * p.cell.wall_thickness_m,
                          gamma_explicit, self.fbond, self.kt_wall)
@@ -306,8 +307,8 @@ class CellSimulation:
             n.cfl_force * math.sqrt(self.h / amax) if amax > 0.0 else math.inf,
             n.cfl_spring * math.sqrt(spring_ratio),
             n.cfl_contact * math.sqrt(contact_ratio),
-            (self.m[self.n_fluid] / (4.0 * p.wall.damping_n_s_m)
-             if p.wall.dashpot == "explicit" and p.wall.damping_n_s_m > 0.0 else math.inf),
+            (self.m[self.n_fluid] / (4.0 * self.wall_damping)
+             if p.wall.dashpot == "explicit" and self.wall_damping > 0.0 else math.inf),
         ]
         k = int(np.argmin(limits))
         return limits[k], LIMITERS[k]
@@ -319,10 +320,10 @@ class CellSimulation:
         nf = self.n_fluid
         dt = self.dt
         half = 0.5 * dt
-        implicit = p.wall.dashpot == "implicit" and p.wall.damping_n_s_m > 0.0
+        implicit = p.wall.dashpot == "implicit" and self.wall_damping > 0.0
         kick(self.v, self.acc, half)
         if implicit:
-            implicit_dashpot(self.x, self.v, self.m, nf, self.bonds, p.wall.damping_n_s_m, half)
+            implicit_dashpot(self.x, self.v, self.m, nf, self.bonds, self.wall_damping, half)
         drift(self.x, self.v, nf, dt)
         self.t += dt
         self.step_count += 1
@@ -338,7 +339,7 @@ class CellSimulation:
         self._evaluate()
         kick(self.v, self.acc, half)
         if implicit:
-            implicit_dashpot(self.x, self.v, self.m, nf, self.bonds, p.wall.damping_n_s_m, half)
+            implicit_dashpot(self.x, self.v, self.m, nf, self.bonds, self.wall_damping, half)
         self.dt, self.limiter = self._next_dt()
         self.limiter_counts[LIMITERS.index(self.limiter) if self.limiter in LIMITERS else 0] += 1
 

@@ -40,6 +40,11 @@ class WallSpec:
     permeability_m_pa_s: float = 2.5e-6
     mass_fraction: float = 0.1
     dashpot: str = "implicit"
+    # "per_bond": the same γ on every bond at every resolution (the specification's wording);
+    # "per_area": damping_n_s_m is the per-bond value of the 2562-particle wall, scaled by
+    # 2562/n_wall so that the damping per unit wall area stays fixed -- needed for walls finer
+    # than 2562 particles, whose start-up transient the per-bond γ overdamps (D9).
+    damping_scaling: str = "per_bond"
     contraction: str = "none"
     contraction_coefficient: float = 0.0
 
@@ -106,6 +111,7 @@ class SteadySpec:
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
     ("cell", "food"): tuple(food_names()) + ("custom",),
     ("wall", "dashpot"): ("implicit", "explicit"),
+    ("wall", "damping_scaling"): ("per_area", "per_bond"),
     ("wall", "contraction"): ("none", "linear"),
     ("numerics", "kernel"): ("wendland_c2", "cubic_spline"),
     ("numerics", "continuity"): ("corrected", "standard"),
@@ -257,6 +263,10 @@ def _check_value(section: str, key: str, value, annotation) -> None:
         raise ValueError(f"{where}: must be {'<' if hi_strict else '<='} {hi:g}, got {value!r}")
 
 
+# The wall the specification's per-bond damping was measured for (icosphere level 4).
+REFERENCE_WALL_PARTICLES = 2562
+
+
 @dataclass(frozen=True)
 class Derived:
     """Sizes that follow from the parameters at the fresh layout (D0)."""
@@ -272,6 +282,7 @@ class Derived:
     r0: float
     wall_mass_total: float
     transfer_time_fresh: float  # τ at the fresh state, unaccelerated
+    wall_damping: float  # γ on each bond after wall.damping_scaling (D9)
 
     @classmethod
     def from_params(cls, p: ModelParams) -> "Derived":
@@ -299,6 +310,8 @@ class Derived:
             r0=p.contact.r0_factor * spacing,
             wall_mass_total=wall_mass,
             transfer_time_fresh=tau,
+            wall_damping=(p.wall.damping_n_s_m * (REFERENCE_WALL_PARTICLES / (10 * 4**n + 2))
+                          if p.wall.damping_scaling == "per_area" else p.wall.damping_n_s_m),
         )
 
 

@@ -38,7 +38,9 @@ def case_params(name: str, food: str):
                                       "cfl_contact": n.cfl_contact / 2},
                             steady={"max_steps": 2 * base.steady.max_steps})
     if name == "finer":
+        # the same damping per unit wall area as the default wall (docs/model.md D9)
         return base.replace(resolution={"wall_subdivisions": base.resolution.wall_subdivisions + 1},
+                            wall={"damping_scaling": "per_area"},
                             steady={"max_steps": 4 * base.steady.max_steps})
     if name == "slower_transfer":
         # the transfer-rate factor must not change the steady state (§7)
@@ -69,7 +71,11 @@ def main() -> int:
             if key in report["cases"]:
                 continue
             t0 = time.perf_counter()
-            result = run_state(case_params(case, args.food), state)
+            def progress(sim, info, key=key):
+                print(f"  {key}: step {sim.step_count} t {sim.t:.3e} s turgor {sim.turgor:.4e} Pa "
+                      f"volume {sim.volume:.4e} m3", flush=True)
+
+            result = run_state(case_params(case, args.food), state, progress=progress, progress_every=2000)
             row = {k: result.metrics[k] for k in KEYS}
             row.update(converged=result.converged, steps=result.stats["steps"], n_fluid=result.stats["n_fluid"],
                        n_wall=result.stats["n_wall"], dt_s=result.stats["dt_s"], wall_time_s=time.perf_counter() - t0)

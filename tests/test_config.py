@@ -158,3 +158,16 @@ def test_food_configs_run_the_verified_defaults(food):
     default that docs/model.md §11 verified, so the sweep runs what was checked."""
     resolved = resolve_config(CONFIGS / f"{food}.toml").params
     assert resolved == ModelParams.for_food(food)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5])
+def test_wall_damping_scaling(n):
+    """per_bond keeps γ on every bond; per_area keeps γ·(bonds per area) at the 2562-particle value."""
+    gamma = 5e-6
+    per_bond = ModelParams.for_food("apple", resolution={"wall_subdivisions": n})
+    per_area = per_bond.replace(wall={"damping_scaling": "per_area"})
+    n_wall = 10 * 4**n + 2
+    assert per_bond.derived.wall_damping == gamma
+    assert per_area.derived.wall_damping == pytest.approx(gamma * 2562 / n_wall, rel=1e-15)
+    if n == 4:
+        assert per_area.derived.wall_damping == gamma  # the reference wall: exactly the given value
