@@ -26,7 +26,7 @@ RESOLUTIONS = {3: "~1.3k", 4: "~8.5k", 5: "~58k"}
 DEFAULT_CASES = ["3:1", "3:2", "4:1", "4:2", "5:1", "5:2"]
 
 
-def run_case(subdivisions: int, threads: int, steps: int, warmup: int, steady: bool,
+def run_case(subdivisions: int, threads: int, steps: int, warmup: int, repeat: int, steady: bool,
              fluid_spacing_factor: float | None) -> dict:
     """Time ``steps`` steps of a fresh apple cell after ``warmup`` steps, in this process. The first
     few hundred steps from the layout are a transient (the pressure builds up, the list is
@@ -45,11 +45,16 @@ def run_case(subdivisions: int, threads: int, steps: int, warmup: int, steady: b
     for _ in range(warmup):  # JIT compile, warm caches, leave the start-up transient
         sim.step()
     n = sim.x.shape[0]
-    pairs0, rebuilds0 = sim.pair_evaluations, sim.rebuilds
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        sim.step()
-    wall = time.perf_counter() - t0
+    # ``repeat`` consecutive windows of ``steps`` steps; the fastest one is reported (the machine
+    # may be shared: a slower window measures the neighbours, not the code), all are recorded
+    windows = []
+    for _ in range(repeat):
+        pairs0, rebuilds0 = sim.pair_evaluations, sim.rebuilds
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            sim.step()
+        windows.append((time.perf_counter() - t0, sim.pair_evaluations - pairs0, sim.rebuilds - rebuilds0))
+    wall, pairs, rebuilds = min(windows)
     out = {
         "wall_subdivisions": subdivisions,
         "threads": threads,
@@ -62,9 +67,10 @@ def run_case(subdivisions: int, threads: int, steps: int, warmup: int, steady: b
         "time_per_step_s": wall / steps,
         "particle_steps_per_s": n * steps / wall,
         "particle_steps_per_s_per_thread": n * steps / wall / threads,
-        "pair_evaluations_per_s": (sim.pair_evaluations - pairs0) / wall,
+        "window_wall_times_s": [w[0] for w in windows],
+        "pair_evaluations_per_s": pairs / wall,
         "mean_neighbours": float(sim.nl_start[-1]) / n,
-        "rebuilds_per_100_steps": 100.0 * (sim.rebuilds - rebuilds0) / steps,
+        "rebuilds_per_100_steps": 100.0 * rebuilds / steps,
         "dt_s": sim.dt,
         "dt_limiter": sim.limiter,
     }
@@ -82,6 +88,7 @@ def main() -> int:
                     help="comma list of SUBDIVISIONS:THREADS (default %(default)s)")
     ap.add_argument("--steps", type=int, default=300, help="timed steps per case")
     ap.add_argument("--warmup", type=int, default=500, help="untimed steps before the timed ones")
+    ap.add_argument("--repeat", type=int, default=3, help="timed windows per case; the fastest is reported")
     ap.add_argument("--steady", action="store_true",
                     help="also run one fresh state to steady state for each case with subdivisions 4")
     ap.add_argument("--output", type=Path, default=Path("benchmark.json"))
@@ -91,7 +98,8 @@ def main() -> int:
 
     if args.one:
         sub, thr, steady = args.one.split(":")
-        print(json.dumps(run_case(int(sub), int(thr), args.steps, args.warmup, steady == "1", args.fluid_spacing_factor)))
+        print(json.dumps(run_case(int(sub), int(thr), args.steps, args.warmup, args.repeat, steady == "1",
+                                         args.fluid_spacing_factor)))
         return 0
 
     rows = []
@@ -99,7 +107,7 @@ def main() -> int:
         sub, thr = (int(v) for v in case.split(":"))
         steady = "1" if (args.steady and sub == 4) else "0"
         cmd = [sys.executable, __file__, "--one", f"{sub}:{thr}:{steady}", "--steps", str(args.steps),
-               "--warmup", str(args.warmup)]
+               "--warmup", str(args.warmup), "--repeat", str(args.repeat)]
         if args.fluid_spacing_factor:
             cmd += ["--fluid-spacing-factor", str(args.fluid_spacing_factor)]
         env = dict(os.environ, NUMBA_NUM_THREADS=str(max(thr, 1)))
