@@ -63,6 +63,13 @@ def test_validate_smoke():
     for part in ("apple", "162 wall", "fluid", "dt =", "limited by", "lambda_fresh", "estimated cost",
                  "particle-steps/s"):
         assert part in done.stdout, done.stdout
+    assert "warning" not in done.stdout
+
+
+def test_validate_warns_about_per_bond_damping_on_a_finer_wall():
+    done = cli("validate", SMOKE, "--set", "resolution.wall_subdivisions=5")
+    assert done.returncode == 0, done.stderr
+    assert "warning" in done.stdout and "wall.damping_scaling = per_area" in done.stdout, done.stdout
 
 
 def test_bad_config_exit_2_no_output(tmp_path):
