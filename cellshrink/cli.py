@@ -142,6 +142,7 @@ def list_states(config: Path = ConfigArg, overrides: Optional[List[str]] = SetOp
 def validate(config: Path = ConfigArg, overrides: Optional[List[str]] = SetOpt) -> None:
     """Check a config and print its particle counts, time step and estimated cost."""
     from .engine import CellSimulation, fluid_particle_count, state_targets
+    from .params import REFERENCE_WALL_PARTICLES
 
     run_config = _load(config, overrides)
     p = run_config.params
@@ -183,8 +184,8 @@ def validate(config: Path = ConfigArg, overrides: Optional[List[str]] = SetOpt) 
                f"assuming {rate:.2g} particle-steps/s (one thread)")
     typer.echo(f"  output            dump_every {run_config.output.dump_every}, checkpoint every "
                f"{run_config.output.checkpoint_every_s:g} s, {run_config.output.threads_per_worker} thread(s)/worker")
-    if p.resolution.wall_subdivisions > 4 and p.wall.damping_scaling == "per_bond":
-        typer.echo(f"  warning           wall_subdivisions {p.resolution.wall_subdivisions} with wall.damping_scaling = "
+    if d.n_wall > REFERENCE_WALL_PARTICLES and p.wall.damping_scaling == "per_bond":
+        typer.echo(f"  warning           {d.n_wall} wall particles with wall.damping_scaling = "
                    "per_bond overdamps the wall's start-up and has let fluid through it (docs/model.md D9); "
                    "set wall.damping_scaling = per_area")
 

@@ -293,6 +293,7 @@ class Derived:
         lam = theory.solve_stretch_at_radius(c.turgor_fresh_pa, c.wall_shear_modulus_pa, c.wall_thickness_m, radius)
         rest = radius / lam
         n = p.resolution.wall_subdivisions
+        n_wall = 10 * 4**n + 2
         _, bmax, bmean = icosphere_bond_length_stats(n)
         spacing = p.resolution.fluid_spacing_m or p.resolution.fluid_spacing_factor * bmean * radius
         wall_mass = p.wall.mass_fraction * p.fluid.density_kg_m3 * theory.sphere_volume(radius)
@@ -302,7 +303,7 @@ class Derived:
             radius=radius,
             stretch_fresh=lam,
             rest_radius=rest,
-            n_wall=10 * 4**n + 2,
+            n_wall=n_wall,
             wall_bond_mean=bmean * radius,
             wall_bond_max=bmax * radius,
             spacing=spacing,
@@ -310,7 +311,7 @@ class Derived:
             r0=p.contact.r0_factor * spacing,
             wall_mass_total=wall_mass,
             transfer_time_fresh=tau,
-            wall_damping=(p.wall.damping_n_s_m * (REFERENCE_WALL_PARTICLES / (10 * 4**n + 2))
+            wall_damping=(p.wall.damping_n_s_m * (REFERENCE_WALL_PARTICLES / n_wall)
                           if p.wall.damping_scaling == "per_area" else p.wall.damping_n_s_m),
         )
 

@@ -21,8 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-# wall subdivisions -> (label); the fluid spacing follows the wall (resolution.fluid_spacing_factor)
-RESOLUTIONS = {3: "~1.3k", 4: "~8.5k", 5: "~58k"}
+# SUBDIVISIONS:THREADS; the fluid spacing follows the wall (resolution.fluid_spacing_factor)
 DEFAULT_CASES = ["3:1", "3:2", "4:1", "4:2", "5:1", "5:2"]
 
 
@@ -76,7 +75,8 @@ def run_case(subdivisions: int, threads: int, steps: int, warmup: int, repeat: i
     }
     if steady:
         result = run_state(params, 1.0)
-        out.update(steady_converged=bool(result.converged), steady_steps=int(result.stats["steps"]), steady_rebuilds=int(result.stats["rebuilds"]),
+        out.update(steady_converged=result.converged, steady_steps=result.stats["steps"],
+                   steady_rebuilds=result.stats["rebuilds"],
                    steady_sim_time_s=result.stats["sim_time_s"], steady_wall_time_s=result.stats["wall_time_s"],
                    steady_particle_steps_per_s=result.stats["particle_steps_per_s"])
     return out

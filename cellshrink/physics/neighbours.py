@@ -9,8 +9,9 @@ sorted ascending; the list is symmetric and has no length cap.
 
 Build: points are binned into cubic cells of side ``max(cutoff) / SUB`` by a
 counting sort, positions are copied into cell order (structure of arrays),
-a first pass counts each particle's candidates (the stencil cells' occupancy, no
-distance test) as its capacity, and one distance-testing pass fills the CSR arrays.  Cells are numbered x-fastest, so each stencil row (fixed y, z) is one
+a first pass counts each particle's candidates (the stencil cells' occupancy,
+no distance test) as its capacity, and one distance-testing pass fills the CSR
+arrays.  Cells are numbered x-fastest, so each stencil row (fixed y, z) is one
 contiguous range of the sorted array; rows farther than the cutoff are
 skipped and each row's x range is trimmed to the cutoff sphere
 (conservatively, so no pair is ever missed).  Slices are sorted for free by a
@@ -154,44 +155,42 @@ def _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
 
 @njit(cache=True, parallel=True)
 def _candidate_pass(xs, ws, cell_start, order, lo, inv_h, nx, ny, nz, cff2, cfw2, rc_f, rc_w):
-    """Pass 1: number of candidates each sorted slot will scan -- an upper bound on its
-    neighbour count, used as its capacity in :func:`_fill_pass`."""
+    """Pass 1: number of candidates each particle's scan will visit (original indexing) -- an
+    upper bound on its neighbour count, used as its capacity in :func:`_fill_pass`."""
     n = xs.shape[1]
     cap = np.empty(n, np.int64)
     dummy = np.empty(1, np.int32)
     for p in prange(n):
-        cap[p] = _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
-                       cff2, cfw2, rc_f, rc_w, dummy, 0, True)
+        cap[order[p]] = _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
+                              cff2, cfw2, rc_f, rc_w, dummy, 0, True)
     return cap
 
 
 @njit(cache=True, parallel=True)
 def _fill_pass(xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
                cff2, cfw2, rc_f, rc_w, cap_start):
-    """Pass 2: neighbours of sorted slot p in traversal order, stored at
-    ``tmp[cap_start[p] : cap_start[p] + cnt[order[p]]]`` (capacity from :func:`_candidate_pass`);
-    returns ``tmp`` and the neighbour counts ``cnt`` (original indexing)."""
+    """Pass 2: neighbours of particle i in traversal order, stored at
+    ``tmp[cap_start[i] : cap_start[i] + cnt[i]]`` (capacity from :func:`_candidate_pass`);
+    returns ``tmp`` and the neighbour counts ``cnt``."""
     n = xs.shape[1]
     tmp = np.empty(cap_start[n], np.int32)
     cnt = np.empty(n, np.int64)
     for p in prange(n):
-        cnt[order[p]] = _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
-                              cff2, cfw2, rc_f, rc_w, tmp, cap_start[p], False)
+        i = order[p]
+        cnt[i] = _scan(p, xs, ws, cell_start, order, lo, inv_h, nx, ny, nz,
+                       cff2, cfw2, rc_f, rc_w, tmp, cap_start[i], False)
     return tmp, cnt
 
 
 @njit(cache=True)
-def _transpose(tmp, cap_start, order, start):
-    """CSR transpose of the per-slot runs of ``tmp``. As the list is symmetric, this yields the same
-    list with every slice sorted ascending (sources are visited in increasing index)."""
+def _transpose(tmp, cap_start, start):
+    """CSR transpose of the per-particle runs of ``tmp``. As the list is symmetric, this yields the
+    same list with every slice sorted ascending (sources are visited in increasing index)."""
     n = start.shape[0] - 1
-    slot = np.empty(n, np.int64)
-    for p in range(n):
-        slot[order[p]] = p
     pos = start[:n].copy()
     nbr = np.empty(start[n], np.int32)
     for j in range(n):
-        first = cap_start[slot[j]]
+        first = cap_start[j]
         for e in range(first, first + start[j + 1] - start[j]):
             i = tmp[e]
             nbr[pos[i]] = j
@@ -293,7 +292,7 @@ def build_neighbour_list(x, is_wall, cutoff_ff, cutoff_fw):
     cap_start = _exclusive_sum(_candidate_pass(*args))
     tmp, cnt = _fill_pass(*args, cap_start)
     start = _exclusive_sum(cnt)
-    nbr = _transpose(tmp, cap_start, order, start)
+    nbr = _transpose(tmp, cap_start, start)
     return start, nbr, nx * ny * nz
 
 
