@@ -44,82 +44,46 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .vec3 import cross, dot, scale, sub
+
+
+@njit(cache=True, inline="always")
+def _signed_angle(e, le, n1, n2):
+    """θ = atan2((N1 × N2)·ê, N1·N2) (eq. B1), |e| = ``le``."""
+    return math.atan2(dot(cross(n1, n2), e) / le, dot(n1, n2))
+
 
 @njit(cache=True, inline="always", error_model="numpy")
 def hinge_angle_gradient(x, i0, i1, ia, ib, grad, h):
     """Signed dihedral angle θ of the hinge of particles (i0, i1 | ia, ib) (rows of ``x``) (eq. B1);
     writes ∂θ/∂(x_i0, x_i1, x_ia, x_ib) (eq. B4) into ``grad[h]`` (4,3) and returns θ. Indices, not
     row views: a view per hinge costs reference counting in the loop."""
-    ex = x[i1, 0] - x[i0, 0]
-    ey = x[i1, 1] - x[i0, 1]
-    ez = x[i1, 2] - x[i0, 2]
-    ax = x[ia, 0] - x[i0, 0]
-    ay = x[ia, 1] - x[i0, 1]
-    az = x[ia, 2] - x[i0, 2]
-    bx = x[ib, 0] - x[i0, 0]
-    by = x[ib, 1] - x[i0, 1]
-    bz = x[ib, 2] - x[i0, 2]
-    # N1 = e × a, N2 = b × e
-    n1x = ey * az - ez * ay
-    n1y = ez * ax - ex * az
-    n1z = ex * ay - ey * ax
-    n2x = by * ez - bz * ey
-    n2y = bz * ex - bx * ez
-    n2z = bx * ey - by * ex
-    le2 = ex * ex + ey * ey + ez * ez
+    p0 = (x[i0, 0], x[i0, 1], x[i0, 2])
+    e = sub((x[i1, 0], x[i1, 1], x[i1, 2]), p0)
+    a = sub((x[ia, 0], x[ia, 1], x[ia, 2]), p0)
+    b = sub((x[ib, 0], x[ib, 1], x[ib, 2]), p0)
+    n1 = cross(e, a)  # the two outward triangle normals (eq. B1)
+    n2 = cross(b, e)
+    le2 = dot(e, e)
     le = math.sqrt(le2)
-    cx = n1y * n2z - n1z * n2y
-    cy = n1z * n2x - n1x * n2z
-    cz = n1x * n2y - n1y * n2x
-    theta = math.atan2((cx * ex + cy * ey + cz * ez) / le, n1x * n2x + n1y * n2y + n1z * n2z)
-    sa = -le / (n1x * n1x + n1y * n1y + n1z * n1z)
-    sb = -le / (n2x * n2x + n2y * n2y + n2z * n2z)
-    ta = (ax * ex + ay * ey + az * ez) / le2
-    tb = (bx * ex + by * ey + bz * ez) / le2
-    gax = sa * n1x
-    gay = sa * n1y
-    gaz = sa * n1z
-    gbx = sb * n2x
-    gby = sb * n2y
-    gbz = sb * n2z
-    grad[h, 0, 0] = (ta - 1.0) * gax + (tb - 1.0) * gbx
-    grad[h, 0, 1] = (ta - 1.0) * gay + (tb - 1.0) * gby
-    grad[h, 0, 2] = (ta - 1.0) * gaz + (tb - 1.0) * gbz
-    grad[h, 1, 0] = -ta * gax - tb * gbx
-    grad[h, 1, 1] = -ta * gay - tb * gby
-    grad[h, 1, 2] = -ta * gaz - tb * gbz
-    grad[h, 2, 0] = gax
-    grad[h, 2, 1] = gay
-    grad[h, 2, 2] = gaz
-    grad[h, 3, 0] = gbx
-    grad[h, 3, 1] = gby
-    grad[h, 3, 2] = gbz
+    theta = _signed_angle(e, le, n1, n2)
+    ga = scale(-le / dot(n1, n1), n1)
+    gb = scale(-le / dot(n2, n2), n2)
+    ta = dot(a, e) / le2
+    tb = dot(b, e) / le2
+    for c in range(3):
+        grad[h, 0, c] = (ta - 1.0) * ga[c] + (tb - 1.0) * gb[c]
+        grad[h, 1, c] = -ta * ga[c] - tb * gb[c]
+        grad[h, 2, c] = ga[c]
+        grad[h, 3, c] = gb[c]
     return theta
 
 
 @njit(cache=True, inline="always")
 def hinge_angle(p0, p1, pa, pb):
     """Signed dihedral angle θ of hinge (p0, p1 | pa, pb), eq. B1 (no gradient)."""
-    ex = p1[0] - p0[0]
-    ey = p1[1] - p0[1]
-    ez = p1[2] - p0[2]
-    ax = pa[0] - p0[0]
-    ay = pa[1] - p0[1]
-    az = pa[2] - p0[2]
-    bx = pb[0] - p0[0]
-    by = pb[1] - p0[1]
-    bz = pb[2] - p0[2]
-    n1x = ey * az - ez * ay
-    n1y = ez * ax - ex * az
-    n1z = ex * ay - ey * ax
-    n2x = by * ez - bz * ey
-    n2y = bz * ex - bx * ez
-    n2z = bx * ey - by * ex
-    le = math.sqrt(ex * ex + ey * ey + ez * ez)
-    cx = n1y * n2z - n1z * n2y
-    cy = n1z * n2x - n1x * n2z
-    cz = n1x * n2y - n1y * n2x
-    return math.atan2((cx * ex + cy * ey + cz * ez) / le, n1x * n2x + n1y * n2y + n1z * n2z)
+    e = sub(p1, p0)
+    return _signed_angle(e, math.sqrt(dot(e, e)), cross(e, sub(pa, p0)), cross(sub(pb, p0), e))
 
 
 @njit(cache=True, inline="always")

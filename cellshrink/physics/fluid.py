@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit, prange
 
 from .kernel import WENDLAND_C2, kernel_w
+from .vec3 import dot, sub
 
 
 @njit(cache=True, inline="always")
@@ -67,18 +68,14 @@ def _shepard_of(i, x, m, rho, n_fluid, start, nbr, h, kind, support2, out):
     w0 = kernel_w(0.0, h, kind)
     num = m[i] * w0
     den = m[i] / rho[i] * w0
-    xi0 = x[i, 0]
-    xi1 = x[i, 1]
-    xi2 = x[i, 2]
+    xi = (x[i, 0], x[i, 1], x[i, 2])
     for k in range(start[i], start[i + 1]):
         j = nbr[np.uint64(k)]  # unsigned slots and indices: no negative-index wrap-around
         if j >= n_fluid:
             continue
         j = np.uint64(j)
-        dx = xi0 - x[j, 0]
-        dy = xi1 - x[j, 1]
-        dz = xi2 - x[j, 2]
-        r2 = dx * dx + dy * dy + dz * dz
+        d = sub(xi, (x[j, 0], x[j, 1], x[j, 2]))
+        r2 = dot(d, d)
         if r2 >= support2:
             continue
         w = kernel_w(np.sqrt(r2), h, kind)

@@ -22,6 +22,7 @@ from .coupling import contact_force, contact_stiffness
 from .fluid import (continuity_rate, density_diffusion, eos_pressure, pressure_coefficient, tensile_coefficient,
                     tensile_factor, viscous_coefficient)
 from .kernel import WENDLAND_C2, kernel_f_factor, kernel_f_q, kernel_w
+from .vec3 import dot, sub
 from .self_contact import is_excluded, self_contact_force, self_contact_stiffness
 
 # Fused multiply-add contraction only: no reassociation, so sums stay in list order and results
@@ -38,12 +39,8 @@ def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kin
     dr = 0.0
     dd = 0.0
     rho_i = rho[i]
-    xi0 = x[i, 0]
-    xi1 = x[i, 1]
-    xi2 = x[i, 2]
-    vi0 = v[i, 0]
-    vi1 = v[i, 1]
-    vi2 = v[i, 2]
+    xi = (x[i, 0], x[i, 1], x[i, 2])
+    vi = (v[i, 0], v[i, 1], v[i, 2])
     g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
     b00 = b01 = b02 = b11 = b12 = b22 = 0.0
     for s0 in range(start[i], start[i + 1]):
@@ -52,16 +49,13 @@ def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kin
         if j >= n_fluid:
             continue
         j = np.uint64(j)
-        dx = xi0 - x[j, 0]
-        dy = xi1 - x[j, 1]
-        dz = xi2 - x[j, 2]
-        r2 = dx * dx + dy * dy + dz * dz
+        d = sub(xi, (x[j, 0], x[j, 1], x[j, 2]))
+        dx, dy, dz = d
         # F = 0 beyond the support 2h: such entries (list skin) add exact zeros below
-        f = kernel_f_q(math.sqrt(r2) * inv_h, factor, kind)
+        f = kernel_f_q(math.sqrt(dot(d, d)) * inv_h, factor, kind)
         fpair[s] = f
-        ux = vi0 - v[j, 0]
-        uy = vi1 - v[j, 1]
-        uz = vi2 - v[j, 2]
+        u = sub(vi, (v[j, 0], v[j, 1], v[j, 2]))
+        ux, uy, uz = u
         if corrected:
             # w (x_i − x_j) with w = −V_j F: the sums G and B of eq. F2c
             w = -vol[j] * f
@@ -84,7 +78,7 @@ def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kin
             b12 += dy * wz
             b22 += dz * wz
         else:
-            dr += continuity_rate(m[j], f, ux * dx + uy * dy + uz * dz)
+            dr += continuity_rate(m[j], f, dot(u, d))
         if diffusion > 0.0:
             dd += density_diffusion(m[j], rho_i, rho[j], f, diffusion)
     if corrected:
@@ -106,9 +100,8 @@ def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kin
             for s in range(start[i], start[i + 1]):
                 j = nbr[s]
                 if j < n_fluid and fpair[s] != 0.0:
-                    dr += continuity_rate(m[j], fpair[s], (vi0 - v[j, 0]) * (xi0 - x[j, 0])
-                                          + (vi1 - v[j, 1]) * (xi1 - x[j, 1])
-                                          + (vi2 - v[j, 2]) * (xi2 - x[j, 2]))
+                    xj = (x[j, 0], x[j, 1], x[j, 2])
+                    dr += continuity_rate(m[j], fpair[s], dot(sub(vi, (v[j, 0], v[j, 1], v[j, 2])), sub(xi, xj)))
     drho[i] = dr + dd
 
 
@@ -157,59 +150,18 @@ def pressure_terms(rho, n_fluid, rho0, modulus, clamp_pressure, pressure_floor, 
         tensile[i] = tensile_factor(p, rho[i], tensile_eps)
 
 
-@njit(cache=True, inline="always", fastmath=FAST)
-def _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, h, kind, mu, p_over_rho2, inv_rho, tensile, inv_w_dp,
-                     eps2, contact, tensile_on, acc, fcontact, kcontact):
-    """Fluid particle i: SPH pressure, artificial pressure and viscosity over its fluid neighbours,
-    contact over its wall neighbours; stored in acc[i], fcontact[i], kcontact[i]. ``tensile_on``
-    False: no particle has R > 0, so the artificial-pressure test is skipped (it would be false)."""
+@njit(cache=True, inline="always")
+def _contact_pair(r2, contact):
+    """Of a wall–fluid pair at squared distance r2 < r_c²: (f/r, |df/dr|) of eq. C1, so that
+    f/r · (x_i − x_j) is the force on i; ``contact`` = (r0, r_c, D_rep, D_att)."""
     r0, rc, d_rep, d_att = contact
-    rc2 = rc * rc
-    ax = 0.0
-    ay = 0.0
-    az = 0.0
-    cx = 0.0
-    cy = 0.0
-    cz = 0.0
-    ks = 0.0
-    xi0 = x[i, 0]
-    xi1 = x[i, 1]
-    xi2 = x[i, 2]
-    pr_i = p_over_rho2[i]
-    ir_i = inv_rho[i]
-    t_i = tensile[i]
-    vi0 = v[i, 0]
-    vi1 = v[i, 1]
-    vi2 = v[i, 2]
-    for s0 in range(start[i], start[i + 1]):
-        s = np.uint64(s0)  # unsigned slots and indices: no negative-index wrap-around in the loop
-        jn = nbr[s]
-        j = np.uint64(jn)
-        dx = xi0 - x[j, 0]
-        dy = xi1 - x[j, 1]
-        dz = xi2 - x[j, 2]
-        r2 = dx * dx + dy * dy + dz * dz
-        if jn < n_fluid:
-            f = fpair[s]  # 0 beyond the support: the terms below vanish exactly
-            vx = vi0 - v[j, 0]
-            vy = vi1 - v[j, 1]
-            vz = vi2 - v[j, 2]
-            cp = pressure_coefficient(m[j], pr_i, p_over_rho2[j], f)
-            if tensile_on:
-                r_ij = t_i + tensile[j]
-                if r_ij > 0.0:  # only where a negative pressure switched the artificial pressure on
-                    cp += tensile_coefficient(m[j], r_ij, kernel_w(math.sqrt(r2), h, kind) * inv_w_dp, f)
-            cv = viscous_coefficient(m[j], mu, ir_i, inv_rho[j], f, r2, eps2)
-            ax += cp * dx + cv * vx
-            ay += cp * dy + cv * vy
-            az += cp * dz + cv * vz
-        elif r2 < rc2:
-            r = math.sqrt(r2)
-            c = contact_force(r, r0, rc, d_rep, d_att) / r
-            cx += c * dx
-            cy += c * dy
-            cz += c * dz
-            ks += contact_stiffness(r, r0, rc, d_rep, d_att)
+    r = math.sqrt(r2)
+    return contact_force(r, r0, rc, d_rep, d_att) / r, contact_stiffness(r, r0, rc, d_rep, d_att)
+
+
+@njit(cache=True, inline="always")
+def _store_particle(i, ax, ay, az, cx, cy, cz, ks, acc, fcontact, kcontact):
+    """Write particle i's SPH acceleration, contact force and contact stiffness sum."""
     acc[i, 0] = ax
     acc[i, 1] = ay
     acc[i, 2] = az
@@ -220,40 +172,74 @@ def _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, h, kind, mu, p_over
 
 
 @njit(cache=True, inline="always", fastmath=FAST)
+def _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, h, kind, mu, p_over_rho2, inv_rho, tensile, inv_w_dp,
+                     eps2, contact, tensile_on, acc, fcontact, kcontact):
+    """Fluid particle i: SPH pressure, artificial pressure and viscosity over its fluid neighbours,
+    contact over its wall neighbours; stored in acc[i], fcontact[i], kcontact[i]. ``tensile_on``
+    False: no particle has R > 0, so the artificial-pressure test is skipped (it would be false)."""
+    rc = contact[1]
+    rc2 = rc * rc
+    ax = ay = az = 0.0
+    cx = cy = cz = ks = 0.0
+    xi = (x[i, 0], x[i, 1], x[i, 2])
+    vi = (v[i, 0], v[i, 1], v[i, 2])
+    pr_i = p_over_rho2[i]
+    ir_i = inv_rho[i]
+    t_i = tensile[i]
+    for s0 in range(start[i], start[i + 1]):
+        s = np.uint64(s0)  # unsigned slots and indices: no negative-index wrap-around in the loop
+        jn = nbr[s]
+        j = np.uint64(jn)
+        d = sub(xi, (x[j, 0], x[j, 1], x[j, 2]))
+        dx, dy, dz = d
+        r2 = dot(d, d)
+        if jn < n_fluid:
+            f = fpair[s]  # 0 beyond the support: the terms below vanish exactly
+            vx, vy, vz = sub(vi, (v[j, 0], v[j, 1], v[j, 2]))
+            cp = pressure_coefficient(m[j], pr_i, p_over_rho2[j], f)
+            if tensile_on:
+                r_ij = t_i + tensile[j]
+                if r_ij > 0.0:  # only where a negative pressure switched the artificial pressure on
+                    cp += tensile_coefficient(m[j], r_ij, kernel_w(math.sqrt(r2), h, kind) * inv_w_dp, f)
+            cv = viscous_coefficient(m[j], mu, ir_i, inv_rho[j], f, r2, eps2)
+            ax += cp * dx + cv * vx
+            ay += cp * dy + cv * vy
+            az += cp * dz + cv * vz
+        elif r2 < rc2:
+            c, kc = _contact_pair(r2, contact)
+            cx += c * dx
+            cy += c * dy
+            cz += c * dz
+            ks += kc
+    _store_particle(i, ax, ay, az, cx, cy, cz, ks, acc, fcontact, kcontact)
+
+
+@njit(cache=True, inline="always", fastmath=FAST)
 def _wall_forces_of(i, x, n_fluid, start, nbr, contact, wall_contact, excl_start, excl_other, acc, fcontact,
                     kcontact, fself):
     """Wall particle i: contact over its fluid neighbours (fcontact[i]), self-contact over the wall
     particles beyond two bonds (fself[i − n_fluid]); kcontact[i] sums both stiffnesses."""
-    r0, rc, d_rep, d_att = contact
+    rc = contact[1]
     d_c, k_sc = wall_contact
     rc2 = rc * rc
     dc2 = d_c * d_c
     w = i - n_fluid
-    cx = 0.0
-    cy = 0.0
-    cz = 0.0
-    sx = 0.0
-    sy = 0.0
-    sz = 0.0
-    ks = 0.0
-    xi0 = x[i, 0]
-    xi1 = x[i, 1]
-    xi2 = x[i, 2]
+    cx = cy = cz = 0.0
+    sx = sy = sz = ks = 0.0
+    xi = (x[i, 0], x[i, 1], x[i, 2])
     for s0 in range(start[i], start[i + 1]):
         j = nbr[np.uint64(s0)]
         ju = np.uint64(j)
-        dx = xi0 - x[ju, 0]
-        dy = xi1 - x[ju, 1]
-        dz = xi2 - x[ju, 2]
-        r2 = dx * dx + dy * dy + dz * dz
+        d = sub(xi, (x[ju, 0], x[ju, 1], x[ju, 2]))
+        dx, dy, dz = d
+        r2 = dot(d, d)
         if j < n_fluid:
             if r2 < rc2:
-                r = math.sqrt(r2)
-                c = contact_force(r, r0, rc, d_rep, d_att) / r
+                c, kc = _contact_pair(r2, contact)
                 cx += c * dx
                 cy += c * dy
                 cz += c * dz
-                ks += contact_stiffness(r, r0, rc, d_rep, d_att)
+                ks += kc
         elif 0.0 < r2 < dc2 and not is_excluded(w, j - n_fluid, excl_start, excl_other):
             r = math.sqrt(r2)
             c = self_contact_force(r, d_c, k_sc) / r
@@ -261,16 +247,10 @@ def _wall_forces_of(i, x, n_fluid, start, nbr, contact, wall_contact, excl_start
             sy += c * dy
             sz += c * dz
             ks += self_contact_stiffness(r, d_c, k_sc)
-    acc[i, 0] = 0.0
-    acc[i, 1] = 0.0
-    acc[i, 2] = 0.0
-    fcontact[i, 0] = cx
-    fcontact[i, 1] = cy
-    fcontact[i, 2] = cz
+    _store_particle(i, 0.0, 0.0, 0.0, cx, cy, cz, ks, acc, fcontact, kcontact)
     fself[w, 0] = sx
     fself[w, 1] = sy
     fself[w, 2] = sz
-    kcontact[i] = ks
 
 
 @njit(cache=True, parallel=True, fastmath=FAST)

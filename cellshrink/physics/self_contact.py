@@ -197,6 +197,17 @@ def self_contact_strength_smeared(pressure: float, area_per_particle: float, d_c
 # Topological exclusion: the 1-ring and 2-ring of each wall particle
 # --------------------------------------------------------------------------
 @njit(cache=True, inline="always")
+def _stamp_new(u, v, stamp, out, at, store):
+    """Count u (1 or 0) if not yet stamped with v; stamp it and store it at out[at] when ``store``."""
+    if stamp[u] == v:
+        return 0
+    stamp[u] = v
+    if store:
+        out[at] = u
+    return 1
+
+
+@njit(cache=True, inline="always")
 def _two_ring(v, adj_start, adj, stamp, out, off, store, rings):
     """Visit the 1-ring (and, with ``rings`` = 2, the 2-ring) of v, stamping them with v; store them
     at out[off:] when ``store``; return their number."""
@@ -204,20 +215,11 @@ def _two_ring(v, adj_start, adj, stamp, out, off, store, rings):
     c = 0
     for s in range(adj_start[v], adj_start[v + 1]):
         u = adj[s]
-        if stamp[u] != v:
-            stamp[u] = v
-            if store:
-                out[off + c] = u
-            c += 1
+        c += _stamp_new(u, v, stamp, out, off + c, store)
         if rings < 2:
             continue
         for t in range(adj_start[u], adj_start[u + 1]):
-            w = adj[t]
-            if stamp[w] != v:
-                stamp[w] = v
-                if store:
-                    out[off + c] = w
-                c += 1
+            c += _stamp_new(adj[t], v, stamp, out, off + c, store)
     return c
 
 

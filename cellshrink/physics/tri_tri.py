@@ -23,6 +23,8 @@ from __future__ import annotations
 
 from numba import njit
 
+from .vec3 import cross, dot, sub
+
 __all__ = ["triangles_intersect"]
 
 EPS = 1e-12  # relative sign tolerance (volumes / L³, areas / L²)
@@ -34,16 +36,7 @@ EPS = 1e-12  # relative sign tolerance (volumes / L³, areas / L²)
 @njit(cache=True, inline="always")
 def _orient(a, b, c, d):
     """Signed volume ((b − a) × (c − a))·(d − a) of points given as 3-tuples."""
-    ux = b[0] - a[0]
-    uy = b[1] - a[1]
-    uz = b[2] - a[2]
-    vx = c[0] - a[0]
-    vy = c[1] - a[1]
-    vz = c[2] - a[2]
-    wx = d[0] - a[0]
-    wy = d[1] - a[1]
-    wz = d[2] - a[2]
-    return ux * (vy * wz - vz * wy) + uy * (vz * wx - vx * wz) + uz * (vx * wy - vy * wx)
+    return dot(sub(b, a), cross(sub(c, a), sub(d, a)))
 
 
 @njit(cache=True, inline="always")

@@ -13,6 +13,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .vec3 import dot, sub, triangle_terms
+
 
 @njit(cache=True, inline="always")
 def bond_force(length: float, l0: float, area: float, g_t: float) -> float:
@@ -48,24 +50,20 @@ def wall_bond_forces(x, v, n_fluid, bonds, l0, area, inc_start, inc_bond, inc_ot
     n_wall = inc_start.shape[0] - 1
     for w in prange(n_wall):
         i = n_fluid + w
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        kmax = 0.0
+        xi = (x[i, 0], x[i, 1], x[i, 2])
+        fx = fy = fz = kmax = 0.0
         for s in range(inc_start[w], inc_start[w + 1]):
             b = inc_bond[s]
             j = n_fluid + inc_other[s]
-            dx = x[j, 0] - x[i, 0]
-            dy = x[j, 1] - x[i, 1]
-            dz = x[j, 2] - x[i, 2]
-            length = math.sqrt(dx * dx + dy * dy + dz * dz)
+            d = sub((x[j, 0], x[j, 1], x[j, 2]), xi)
+            length = math.sqrt(dot(d, d))
             c = bond_force(length, l0[b], area[b], g_t) / length
             if gamma_explicit > 0.0:
-                vrel = ((v[j, 0] - v[i, 0]) * dx + (v[j, 1] - v[i, 1]) * dy + (v[j, 2] - v[i, 2]) * dz) / length
+                vrel = dot(sub((v[j, 0], v[j, 1], v[j, 2]), (v[i, 0], v[i, 1], v[i, 2])), d) / length
                 c += gamma_explicit * vrel / length
-            fx += c * dx
-            fy += c * dy
-            fz += c * dz
+            fx += c * d[0]
+            fy += c * d[1]
+            fz += c * d[2]
             kt = bond_tangent_stiffness(length, l0[b], area[b], g_t)
             if kt > kmax:
                 kmax = kt
@@ -138,10 +136,8 @@ def _dashpot_setup(x, m, n_fluid, sweep, gamma, dt, geo):
         for q in range(ch * _DASHPOT_CHUNK, min(nb, (ch + 1) * _DASHPOT_CHUNK)):
             j = n_fluid + sweep[q, 0]
             k = n_fluid + sweep[q, 1]
-            ex = x[k, 0] - x[j, 0]
-            ey = x[k, 1] - x[j, 1]
-            ez = x[k, 2] - x[j, 2]
-            inv = 1.0 / math.sqrt(ex * ex + ey * ey + ez * ez)
+            e = sub((x[k, 0], x[k, 1], x[k, 2]), (x[j, 0], x[j, 1], x[j, 2]))
+            inv = 1.0 / math.sqrt(dot(e, e))
             mj = m[j]
             mk = m[k]
             mu = mj * mk / (mj + mk)
@@ -149,9 +145,9 @@ def _dashpot_setup(x, m, n_fluid, sweep, gamma, dt, geo):
             if arg != last_arg:
                 last_arg = arg
                 last_decay = 1.0 - math.exp(arg)
-            geo[q, 0] = ex * inv
-            geo[q, 1] = ey * inv
-            geo[q, 2] = ez * inv
+            geo[q, 0] = e[0] * inv
+            geo[q, 1] = e[1] * inv
+            geo[q, 2] = e[2] * inv
             geo[q, 3] = mu
             geo[q, 4] = last_decay
             geo[q, 5] = mj
@@ -224,24 +220,14 @@ def mesh_measures(x, n_fluid, triangles, normals_out):
         a = n_fluid + triangles[t, 0]
         b = n_fluid + triangles[t, 1]
         c = n_fluid + triangles[t, 2]
-        ux = x[b, 0] - x[a, 0]
-        uy = x[b, 1] - x[a, 1]
-        uz = x[b, 2] - x[a, 2]
-        wx = x[c, 0] - x[a, 0]
-        wy = x[c, 1] - x[a, 1]
-        wz = x[c, 2] - x[a, 2]
-        nx = uy * wz - uz * wy
-        ny = uz * wx - ux * wz
-        nz = ux * wy - uy * wx
-        area += 0.5 * math.sqrt(nx * nx + ny * ny + nz * nz)
-        vol += (x[a, 0] * (x[b, 1] * x[c, 2] - x[b, 2] * x[c, 1])
-                + x[a, 1] * (x[b, 2] * x[c, 0] - x[b, 0] * x[c, 2])
-                + x[a, 2] * (x[b, 0] * x[c, 1] - x[b, 1] * x[c, 0])) / 6.0
+        nrm, triple = triangle_terms((x[a, 0], x[a, 1], x[a, 2]), (x[b, 0], x[b, 1], x[b, 2]),
+                                     (x[c, 0], x[c, 1], x[c, 2]))
+        area += 0.5 * math.sqrt(dot(nrm, nrm))
+        vol += triple / 6.0
         for q in range(3):
             w = triangles[t, q]
-            normals_out[w, 0] += nx
-            normals_out[w, 1] += ny
-            normals_out[w, 2] += nz
+            for k in range(3):
+                normals_out[w, k] += nrm[k]
     for w in range(n_wall):
         s = math.sqrt(normals_out[w, 0] ** 2 + normals_out[w, 1] ** 2 + normals_out[w, 2] ** 2)
         if s > 0.0:

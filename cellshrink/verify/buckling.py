@@ -57,6 +57,7 @@ from ..physics.interactions import pair_forces
 from ..physics.intersection import wall_self_intersections
 from ..physics.neighbours import build_neighbour_list, max_displacement_sq
 from ..physics.self_contact import self_contact_strength, wall_exclusion_csr
+from ..physics.vec3 import triangle_terms
 from ..physics.wall import implicit_dashpot, wall_bond_forces
 
 BENCHMARK_THICKNESS = 0.8e-6  # m: ℓ_b = 6.3 rest bonds at level 4 and R_r = 40.7 µm
@@ -100,16 +101,13 @@ def volume_gradient(x, triangles, grad_out):
     vol = 0.0
     for t in range(triangles.shape[0]):
         a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
-        ux, uy, uz = x[b, 0] - x[a, 0], x[b, 1] - x[a, 1], x[b, 2] - x[a, 2]
-        wx, wy, wz = x[c, 0] - x[a, 0], x[c, 1] - x[a, 1], x[c, 2] - x[a, 2]
-        nx, ny, nz = (uy * wz - uz * wy) / 6.0, (uz * wx - ux * wz) / 6.0, (ux * wy - uy * wx) / 6.0
-        vol += (x[a, 0] * (x[b, 1] * x[c, 2] - x[b, 2] * x[c, 1]) + x[a, 1] * (x[b, 2] * x[c, 0] - x[b, 0] * x[c, 2])
-                + x[a, 2] * (x[b, 0] * x[c, 1] - x[b, 1] * x[c, 0])) / 6.0
+        nrm, triple = triangle_terms((x[a, 0], x[a, 1], x[a, 2]), (x[b, 0], x[b, 1], x[b, 2]),
+                                     (x[c, 0], x[c, 1], x[c, 2]))
+        vol += triple / 6.0
         for q in range(3):
             i = triangles[t, q]
-            grad_out[i, 0] += nx
-            grad_out[i, 1] += ny
-            grad_out[i, 2] += nz
+            for k in range(3):
+                grad_out[i, k] += nrm[k] / 6.0
     return vol
 
 
