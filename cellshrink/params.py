@@ -82,6 +82,9 @@ class ContactSpec:
 @dataclass(frozen=True)
 class ResolutionSpec:
     wall_subdivisions: int = 4
+    # the fluid spacing follows the mean wall bond of level min(wall_subdivisions, fluid_subdivisions):
+    # a wall finer than level 4 keeps the level-4 fluid unless this is raised too (§3, §12)
+    fluid_subdivisions: int = 4
     fluid_spacing_m: float = 0.0
     fluid_spacing_factor: float = 1.15
     smoothing_eta: float = 1.3
@@ -175,6 +178,7 @@ BOUNDS: dict[tuple[str, str], tuple[float | None, bool, float | None, bool]] = {
     ("contact", "standoff"): (0.3, False, 1.0, True),
     ("contact", "attraction_ratio"): (0.0, False, 0.2, False),
     ("resolution", "wall_subdivisions"): (1, False, 7, False),
+    ("resolution", "fluid_subdivisions"): (1, False, 7, False),
     ("resolution", "fluid_spacing_m"): (0.0, False, None, False),
     ("resolution", "fluid_spacing_factor"): (0.0, True, None, False),
     ("resolution", "smoothing_eta"): (1.0, False, 2.5, False),
@@ -340,7 +344,9 @@ class Derived:
         n = p.resolution.wall_subdivisions
         n_wall = 10 * 4**n + 2
         _, bmax, bmean = icosphere_bond_length_stats(n)
-        spacing = p.resolution.fluid_spacing_m or p.resolution.fluid_spacing_factor * bmean * radius
+        fluid_level = min(n, p.resolution.fluid_subdivisions)
+        spacing = (p.resolution.fluid_spacing_m
+                   or p.resolution.fluid_spacing_factor * icosphere_bond_length_stats(fluid_level)[2] * radius)
         wall_mass = p.wall.mass_fraction * p.fluid.density_kg_m3 * theory.sphere_volume(radius)
         tau = theory.transfer_time(radius, lam, c.wall_shear_modulus_pa, c.wall_thickness_m, rest,
                                    p.wall.permeability_m_pa_s)

@@ -6,7 +6,7 @@ Each case runs in its own process (numba's thread count is fixed per process) an
 JSON line; the collected table is written to --output (default benchmark.json).
 
   python scripts/benchmark.py                       # 3 resolutions x 1 and 2 threads, 300 steps each
-  python scripts/benchmark.py --steady              # also time one default state to steady state
+  python scripts/benchmark.py --steady              # also time the level-4 and level-5 states to steady state
   python scripts/benchmark.py --cases 4:1 --steps 500
   python scripts/benchmark.py --cases 4:1:0.1,4:2:0.1 --steady   # the buckled state X/X0 = 0.1
 
@@ -26,7 +26,7 @@ import sys
 import time
 from pathlib import Path
 
-# SUBDIVISIONS:THREADS; the fluid spacing follows the wall (resolution.fluid_spacing_factor)
+# SUBDIVISIONS:THREADS; the fluid spacing follows the wall up to level 4 (resolution.fluid_subdivisions)
 DEFAULT_CASES = ["3:1", "3:2", "4:1", "4:2", "5:1", "5:2"]
 
 
@@ -86,7 +86,8 @@ def run_case(subdivisions: int, threads: int, steps: int, warmup: int, repeat: i
         out.update(steady_converged=result.converged, steady_steps=result.stats["steps"],
                    steady_rebuilds=result.stats["rebuilds"],
                    steady_sim_time_s=result.stats["sim_time_s"], steady_wall_time_s=result.stats["wall_time_s"],
-                   steady_particle_steps_per_s=result.stats["particle_steps_per_s"])
+                   steady_particle_steps_per_s=result.stats["particle_steps_per_s"],
+                   steady_turgor_pa=float(result.metrics["turgor_pa"]))
     return out
 
 
@@ -98,7 +99,7 @@ def main() -> int:
     ap.add_argument("--warmup", type=int, default=500, help="untimed steps before the timed ones")
     ap.add_argument("--repeat", type=int, default=3, help="timed windows per case; the fastest is reported")
     ap.add_argument("--steady", action="store_true",
-                    help="also run one fresh state to steady state for each case with subdivisions 4")
+                    help="also run each case with subdivisions 4 or 5 to steady state")
     ap.add_argument("--output", type=Path, default=Path("benchmark.json"))
     ap.add_argument("--one", help=argparse.SUPPRESS)  # internal: run a single case in this process
     ap.add_argument("--fluid-spacing-factor", type=float, default=None)
@@ -115,7 +116,7 @@ def main() -> int:
         parts = case.split(":")
         sub, thr = int(parts[0]), int(parts[1])
         nominal = float(parts[2]) if len(parts) > 2 else 1.0
-        steady = "1" if (args.steady and sub == 4) else "0"
+        steady = "1" if (args.steady and sub in (4, 5)) else "0"
         cmd = [sys.executable, __file__, "--one", f"{sub}:{thr}:{steady}:{nominal}", "--steps", str(args.steps),
                "--warmup", str(args.warmup), "--repeat", str(args.repeat)]
         if args.fluid_spacing_factor:
@@ -137,7 +138,8 @@ def main() -> int:
         if "steady_wall_time_s" in row:
             line += (f"; steady state {'converged' if row['steady_converged'] else 'NOT converged'} in "
                      f"{row['steady_steps']} steps, {row['steady_wall_time_s']:.0f} s wall, "
-                     f"{row['steady_particle_steps_per_s'] / 1e6:.3f} M particle-steps/s over the run")
+                     f"{row['steady_particle_steps_per_s'] / 1e6:.3f} M particle-steps/s over the run, "
+                     f"turgor {row['steady_turgor_pa'] / 1e3:.2f} kPa")
         print(line, flush=True)
 
     # cost per step against particle count (linear scaling check)

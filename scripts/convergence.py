@@ -5,6 +5,7 @@ next finer one (wall subdivisions n -> n+1, fluid spacing following), and agains
 writes a JSON table plus relative differences; the figures go into docs/model.md.
 
   python scripts/convergence.py                          # cases: default, dt/2, finer
+  python scripts/convergence.py --cases default,finer_wall --states 0.1   # a level-5 wall, level-4 fluid
   python scripts/convergence.py --cases default,dt_half --states 1.0
   python scripts/convergence.py --threads 2 --output convergence.json
 
@@ -38,10 +39,16 @@ def case_params(name: str, food: str):
                                       "cfl_contact": n.cfl_contact / 2},
                             steady={"max_steps": 2 * base.steady.max_steps})
     if name == "finer":
-        # the same damping per unit wall area as the default wall (docs/model.md D9)
-        return base.replace(resolution={"wall_subdivisions": base.resolution.wall_subdivisions + 1},
-                            wall={"damping_scaling": "per_area"},
+        # wall and fluid both one level finer (§10.7: "with the fluid spacing to match"); the bond
+        # dashpot keeps its damping ratio, so γ follows the finer wall's particle mass by itself
+        r = base.resolution
+        return base.replace(resolution={"wall_subdivisions": r.wall_subdivisions + 1,
+                                        "fluid_subdivisions": r.wall_subdivisions + 1},
                             steady={"max_steps": 4 * base.steady.max_steps})
+    if name == "finer_wall":
+        # the wall alone one level finer, the fluid at its default level (docs/model.md §3)
+        return base.replace(resolution={"wall_subdivisions": base.resolution.wall_subdivisions + 1},
+                            steady={"max_steps": 2 * base.steady.max_steps})
     if name == "slower_transfer":
         # the transfer-rate factor must not change the steady state (§7)
         return base.replace(drying={"transfer_acceleration": base.drying.transfer_acceleration / 2})

@@ -176,3 +176,20 @@ def test_wall_damping_ratio(food, n):
         assert d.wall_damping == pytest.approx(5e-6, rel=1e-3)
     assert p.replace(wall={"damping_n_s_m": 2e-6}).derived.wall_damping == 2e-6
     assert p.replace(wall={"damping_ratio": 0.0}).derived.wall_damping == 0.0
+
+
+def test_fluid_spacing_follows_the_wall_up_to_fluid_subdivisions():
+    """Δ = 1.15 × mean wall bond of level min(wall_subdivisions, fluid_subdivisions) (§3): a level-5
+    wall keeps the level-4 fluid by default; raising fluid_subdivisions refines the fluid with it."""
+    from cellshrink.geometry.mesh import icosphere_bond_length_stats
+
+    radius = 75e-6
+    spacing = {n: ModelParams.for_food("apple", resolution={"wall_subdivisions": n}).derived.spacing for n in (3, 4, 5, 6)}
+    for n in (3, 4):
+        assert spacing[n] == pytest.approx(1.15 * icosphere_bond_length_stats(n)[2] * radius, rel=1e-12)
+    assert spacing[5] == spacing[4] and spacing[6] == spacing[4]
+    fine = ModelParams.for_food("apple", resolution={"wall_subdivisions": 5, "fluid_subdivisions": 5}).derived
+    assert fine.spacing == pytest.approx(1.15 * icosphere_bond_length_stats(5)[2] * radius, rel=1e-12)
+    assert fine.spacing < 0.51 * spacing[4]  # the level-5 bond is about half the level-4 one
+    # an explicit spacing still wins over both levels
+    assert ModelParams.for_food("apple", resolution={"wall_subdivisions": 5, "fluid_spacing_m": 5e-6}).derived.spacing == 5e-6
