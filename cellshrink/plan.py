@@ -154,7 +154,7 @@ def plan_config(run_config: RunConfig) -> ConfigPlan:
     states = state_plans(run_config, fresh.dt)
     total = sum(s.estimated_steps for s in states)
     n_total = fresh.n_fluid + fresh.n_wall
-    warnings = _containment_warnings(p, states)
+    warnings = _containment_warnings(p, states) + _drying_path_warnings(p, states)
     dashpot_number = d.wall_damping * fresh.dt / (d.wall_mass_total / d.n_wall)
     if p.wall.dashpot == "implicit" and dashpot_number > DASHPOT_NUMBER_SAFE:
         warnings.append(f"the bond dashpot's gamma*dt/m_w = {dashpot_number:.2g} at the fresh state exceeds "
@@ -183,3 +183,17 @@ def _containment_warnings(params, states: list[StatePlan]) -> list[str]:
     return ["contact.r0_follows_wall = false: at X/X0 = " + ", ".join(f"{s.nominal:g}" for s in bad)
             + " r0 falls below 1.7 x the longest wall bond / sqrt(3) and fluid may squeeze through the wall "
             "(docs/model.md §6)"]
+
+
+def _drying_path_warnings(params, states: list[StatePlan]) -> list[str]:
+    """The drying path into states that buckle, with the Shepard re-normalisation: measured, the
+    apple fluid opens a cavity on the way to X/X0 = 0.1 (docs/validation.md, the route)."""
+    if params.drying.start != "previous" or params.numerics.density_correction != "shepard":
+        return []
+    buckled = [s for s in states if s.regime == "compressed (buckles)"]
+    if not buckled:
+        return []
+    return ["drying.start = previous with numerics.density_correction = shepard: at X/X0 = "
+            + ", ".join(f"{s.nominal:g}" for s in buckled) + " the fluid is under tension and the "
+            "re-normalised fluid opens a cavity on this route (measured on apple at 0.1; docs/validation.md); "
+            "set numerics.density_correction = \"none\""]

@@ -136,6 +136,19 @@ def test_validate_warns_about_a_dashpot_beyond_its_stable_range():
     assert "warning" in done.stdout and "gamma*dt/m_w" in done.stdout and "D11" in done.stdout, done.stdout
 
 
+def test_validate_warns_about_the_drying_path_into_buckled_states_with_shepard():
+    states = "sweep.states=[1.0, 0.5, 0.1]"
+    done = cli("validate", SMOKE, "--set", states, "--set", "drying.start=previous")
+    assert done.returncode == 0, done.stderr
+    warning = [line for line in done.stdout.splitlines() if "warning" in line and "opens a cavity" in line]
+    assert len(warning) == 1, done.stdout
+    assert "X/X0 = 0.1 " in warning[0] and "0.5" not in warning[0] and "density_correction" in warning[0]
+    for fine in (["--set", "numerics.density_correction=none", "--set", "drying.start=previous"],
+                 ["--set", "drying.start=estimate"]):
+        done = cli("validate", SMOKE, "--set", states, *fine)
+        assert done.returncode == 0 and "opens a cavity" not in done.stdout, done.stdout
+
+
 def test_validate_names_the_regime_of_each_state_and_the_rest_point():
     done = cli("validate", ROOT / "configs" / "apple.toml")
     assert done.returncode == 0, done.stderr
