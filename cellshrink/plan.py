@@ -91,13 +91,16 @@ class PlanError(RuntimeError):
     """The config passed validation but the engine cannot lay its fresh state out."""
 
 
+COMPRESSED = "compressed (buckles)"  # the regime of a state whose wall is below its rest size
+
+
 def regime(stretch: float) -> str:
     """Where a state's wall is, from λ = R/R_r of its spherical estimate (§11)."""
     if stretch > 1.0 + NEAR_REST:
         return "wall in tension"
     if stretch >= 1.0 - NEAR_REST:
         return "near rest"
-    return "compressed (buckles)"
+    return COMPRESSED
 
 
 def rest_moisture(params) -> tuple[float, float]:
@@ -190,7 +193,7 @@ def _drying_path_warnings(params, states: list[StatePlan]) -> list[str]:
     apple fluid opens a cavity on the way to X/X0 = 0.1 (docs/validation.md, the route)."""
     if params.drying.start != "previous" or params.numerics.density_correction != "shepard":
         return []
-    buckled = [s for s in states if s.regime == "compressed (buckles)"]
+    buckled = [s for s in states if s.regime == COMPRESSED]
     if not buckled:
         return []
     return ["drying.start = previous with numerics.density_correction = shepard: at X/X0 = "
