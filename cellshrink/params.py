@@ -67,6 +67,10 @@ class WallSpec:
 # r0 ≥ 1.7 × (longest wall bond)/√3, or fluid squeezes through a wall triangle (§6)
 CONTAINMENT_RATIO = 1.7 / math.sqrt(3.0)
 
+# a state's wall counts as near rest within ±1 % of its rest radius (its turgor is then within
+# ~6 % × 2 G T0/R_r of zero); below that its spherical estimate is a compressed sphere (it buckles)
+NEAR_REST = 0.01
+
 
 @dataclass(frozen=True)
 class ContactSpec:
@@ -101,6 +105,8 @@ class NumericsSpec:
     cfl_contact: float = 0.3
     neighbour_skin: float = 0.1
     continuity: str = "corrected"
+    # "shepard" (eq. F6, every shepard_every steps), "shepard_above_rest" (F6 except in the states
+    # that buckle, whose fluid is under tension), "delta" (δ-SPH diffusion, F7), "none"
     density_correction: str = "shepard"
     shepard_every: int = 20
     delta_coefficient: float = 0.1
@@ -122,6 +128,9 @@ class DryingSpec:
     # X/X0 = 1/λ_fresh³, where the wall is back at rest)
     mode: str = "moisture"
     turgor_law: str = "linear"
+    # where a dried state starts: "estimate" (its spherical estimate), "fresh" (the fresh layout),
+    # "previous" (the steady particles of the state before it: the drying path), "path_below_rest"
+    # (the estimate above the wall's rest size, the drying path for the states that buckle)
     start: str = "estimate"
     transfer_acceleration: float = 4.0
     turgor_filter: float = 0.125
@@ -147,11 +156,11 @@ CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
     ("wall", "contraction"): ("none", "linear"),
     ("numerics", "kernel"): ("wendland_c2", "cubic_spline"),
     ("numerics", "continuity"): ("corrected", "standard"),
-    ("numerics", "density_correction"): ("shepard", "delta", "none"),
+    ("numerics", "density_correction"): ("shepard", "shepard_above_rest", "delta", "none"),
     ("numerics", "negative_pressure"): ("artificial", "clamp", "none"),
     ("drying", "mode"): ("moisture", "turgor"),
     ("drying", "turgor_law"): ("linear",),
-    ("drying", "start"): ("estimate", "fresh", "previous"),
+    ("drying", "start"): ("estimate", "fresh", "previous", "path_below_rest"),
 }
 
 # (section, key) -> (lower bound, strict?, upper bound or None, strict?)
@@ -375,12 +384,6 @@ def turgor_target(p: ModelParams, nominal: float) -> float:
     if p.drying.mode == "moisture" and nominal != 1.0:
         return math.nan
     return p.cell.turgor_fresh_pa * nominal
-
-
-def start_mode(p: ModelParams, nominal: float) -> str:
-    """Where a state starts (§3, §7): the fresh state from the fresh layout, a dried one as
-    ``drying.start`` says (``estimate``: its spherical equilibrium estimate)."""
-    return "fresh" if nominal == 1.0 else p.drying.start
 
 
 def contraction_factor(p: ModelParams, nominal: float) -> float:

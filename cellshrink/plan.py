@@ -12,11 +12,7 @@ import math
 
 from . import theory
 from .config import RunConfig
-from .params import CONTAINMENT_RATIO
-
-# a state's wall counts as near rest within ±1 % of its rest radius (its turgor is then within
-# ~6 % × 2 G T0/R_r of zero)
-NEAR_REST = 0.01
+from .params import CONTAINMENT_RATIO, NEAR_REST
 
 # γΔt/m_w of the implicit dashpot measured stable (the symmetric sweep ran clean up to 7.9; D11)
 DASHPOT_NUMBER_SAFE = 4.0
@@ -119,7 +115,7 @@ def rest_moisture(params) -> tuple[float, float]:
 def state_plans(run_config: RunConfig, dt: float | None = None) -> list[StatePlan]:
     """The sweep's states with their time scales, regime, contact r0 and (given the fresh Δt) a step
     estimate."""
-    from .engine.targets import spherical_estimate_radius, state_targets
+    from .engine.targets import estimate_stretch, spherical_estimate_radius, state_targets
     from .engine.timescales import transfer_time, window_length
     from .sweep.cases import expand_states
 
@@ -131,7 +127,7 @@ def state_plans(run_config: RunConfig, dt: float | None = None) -> list[StatePla
         window = window_length(p, targets)
         steps = min(p.steady.max_steps, int(estimated_sim_time(p.steady, window) / dt)) if dt else 0
         radius = spherical_estimate_radius(p, targets)
-        stretch = radius / (d.rest_radius * targets.contraction)
+        stretch = estimate_stretch(p, targets)
         spacing = d.spacing * radius / d.radius
         # a buckled wall keeps its bonds at about their rest length: the longest bond never shrinks
         # with the cell below max(λ, 1) × the longest rest bond
@@ -191,12 +187,12 @@ def _containment_warnings(params, states: list[StatePlan]) -> list[str]:
 def _drying_path_warnings(params, states: list[StatePlan]) -> list[str]:
     """The drying path into states that buckle, with the Shepard re-normalisation: measured, the
     apple fluid opens a cavity on the way to X/X0 = 0.1 (docs/validation.md, the route)."""
-    if params.drying.start != "previous" or params.numerics.density_correction != "shepard":
+    if params.numerics.density_correction != "shepard":  # "shepard_above_rest" leaves the buckled states out
         return []
-    buckled = [s for s in states if s.regime == COMPRESSED]
+    buckled = [s for s in states if s.regime == COMPRESSED and s.start == "previous"]
     if not buckled:
         return []
-    return ["drying.start = previous with numerics.density_correction = shepard: at X/X0 = "
+    return [f"drying.start = {params.drying.start} with numerics.density_correction = shepard: at X/X0 = "
             + ", ".join(f"{s.nominal:g}" for s in buckled) + " the fluid is under tension and the "
             "re-normalised fluid opens a cavity on this route (measured on apple at 0.1; docs/validation.md); "
-            "set numerics.density_correction = \"none\""]
+            "set numerics.density_correction = \"shepard_above_rest\" (or \"none\")"]

@@ -148,10 +148,11 @@ def write_scripts(run_config: RunConfig, out_dir: Path, options: SlurmOptions,
     todo = list(range(n)) if not indices else sorted(indices)
     array.insert(2, f"#SBATCH --array={array_spec(todo)}" + ("%1" if chained else ""))
     chain_note = [
-        "# drying path (drying.start = 'previous'): state K starts from state K-1's steady particles, so the",
-        "# states run one at a time, in order. `cellshrink slurm --submit` submits this script once per state",
-        "# (--array=K), each job after the one before (--dependency=afterany); a task whose predecessor has no",
-        "# result stops without writing (exit 1)."] if chained else []
+        f"# drying path (drying.start = '{run_config.params.drying.start}'): a state that starts from the steady",
+        "# particles of the state before it must run after it, so this array runs one task at a time, in order.",
+        "# `cellshrink slurm --submit` submits this script once per state (--array=K), each such job after the",
+        "# one it starts from (--dependency=afterany); a task whose predecessor has no result stops without",
+        "# writing (exit 1)."] if chained else []
     array += [""] + _environment(threads) + chain_note + [
         f"# the run folder's own config (not the source {run_config.source}): edits there change nothing here",
         f"# state $SLURM_ARRAY_TASK_ID of {n}: " + ", ".join(f"{i}={x:g}" for i, x in enumerate(run_config.states)),

@@ -46,7 +46,7 @@ def run_case(subdivisions: int, threads: int, steps: int, warmup: int, repeat: i
         resolution["fluid_spacing_factor"] = fluid_spacing_factor
     params = ModelParams.for_food("apple", resolution=resolution)
     sim = new_state(params, nominal)
-    hooks = density_hooks(params)
+    hooks = density_hooks(sim)
     for _ in range(warmup):  # JIT compile, warm caches, leave the start-up transient
         step(sim, hooks)
     n = sim.x.shape[0]

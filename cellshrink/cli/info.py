@@ -79,6 +79,20 @@ def _print_plan(config: Path, run_config, plan) -> None:
         echo("  drying path       drying.start = previous: each dried state starts from the steady particles of the "
              "state before it;")
         echo("                    the states run one at a time, in order (run, and the job chain of slurm --submit)")
+    elif p.drying.start == "path_below_rest":
+        path = [s.nominal for s in plan.states if s.start == "previous"]
+        echo("  drying path       drying.start = path_below_rest: the states above the wall's rest size start from their "
+             "estimates (side by side);")
+        echo("                    " + (", ".join(f"{x:g}" for x in path) + " (buckled) each from the steady particles "
+             "of the state before it, in order" if path else "no state buckles: every state starts from its estimate"))
+    if p.numerics.density_correction == "shepard_above_rest":
+        from ..plan import COMPRESSED
+
+        off = [s.nominal for s in plan.states if s.regime == COMPRESSED]
+        on = [s.nominal for s in plan.states if s.regime != COMPRESSED]
+        echo("  density           shepard_above_rest: Shepard re-normalisation at X/X0 = "
+             + (", ".join(f"{x:g}" for x in on) or "none of the states") + "; none in the buckled states"
+             + (" " + ", ".join(f"{x:g}" for x in off) if off else " (there are none)"))
     echo("  per state         nominal  tau_eff [s]  window [s]  ~steps  lambda   regime")
     for s in plan.states:
         note = "; r0 follows the wall" if s.r0_follows_wall else ""

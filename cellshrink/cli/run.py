@@ -60,7 +60,8 @@ def run(
     at_once = 1 if serial else min(jobs, len(indices))
     width = parallel_width(run_config, indices)
     if width < at_once:
-        at_once, why = width, "drying.start = 'previous': each state starts from the one before, in order"
+        at_once, why = width, (f"drying.start = '{run_config.params.drying.start}': a state that starts from "
+                               "the one before waits for it")
     cases = [c for c in expand_states(run_config) if c.index in indices]
     display = ProgressDisplay(cases, verbosity=level)
     display.message(f"cellshrink: {len(indices)} state(s) of {config} into {out_dir}, {at_once} at a time ({why})")

@@ -27,6 +27,7 @@ from ..physics.intersection import wall_self_intersections
 from ..physics.transfer import fluid_mass
 from .measure import interior_indices
 from .state import CellState, Snapshot
+from .targets import buckles
 
 
 @dataclass
@@ -120,11 +121,18 @@ class ShepardReinit(Callback):
             s.rho[:nf] = s.rho_tmp
 
 
-def density_hooks(params) -> list:
-    """The ``before_forces`` hooks of the configured density correction, for stepping a state by
-    hand (:func:`~.integrator.step`) the way :func:`~.loop.run_state` does."""
-    n = params.numerics
-    return [ShepardReinit(n.shepard_every).before_forces] if n.density_correction == "shepard" else []
+def shepard_applies(s: CellState) -> bool:
+    """Whether the state re-normalises its density (eq. F6): always with ``"shepard"``; with
+    ``"shepard_above_rest"`` only where its spherical estimate is not a compressed sphere (below the
+    wall's rest size the fluid is under tension, and the re-normalised fluid opens cavities, §11.3)."""
+    correction = s.params.numerics.density_correction
+    return correction == "shepard" or (correction == "shepard_above_rest" and not buckles(s.params, s.targets.nominal))
+
+
+def density_hooks(s: CellState) -> list:
+    """The ``before_forces`` hooks of the state's density correction, for stepping it by hand
+    (:func:`~.integrator.step`) the way :func:`~.loop.run_state` does."""
+    return [ShepardReinit(s.params.numerics.shepard_every).before_forces] if shepard_applies(s) else []
 
 
 class History(Callback):

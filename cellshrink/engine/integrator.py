@@ -14,7 +14,7 @@ from ..physics.integrate import advance_density, drift, kick
 from ..physics.transfer import fluid_mass, moisture_mass_rate, scale_fluid_mass, turgor_mass_rate
 from ..physics.wall import dashpot_workspace, implicit_dashpot
 from . import rhs
-from .layout import lay_out
+from .layout import lay_out, lay_out_from
 from .state import CellState
 from .targets import spherical_estimate_radius, start_pressure, state_targets
 from .timescales import moisture_time, transfer_time
@@ -27,21 +27,21 @@ def new_state(params: ModelParams, nominal: float, start: str | None = None, pre
     """The state with nominal moisture ``nominal`` laid out (§3) and its first forces evaluated.
 
     With ``start = "previous"`` (the drying path, §11.7) the particles are those of ``previous``
-    (the steady particles of the state before, :meth:`CellState.particles`); the transfer law then
-    takes the fluid to this state's target, as drying would.
+    (the steady particles of the state before, :meth:`CellState.particles`, as many as that state
+    had); the transfer law then takes the fluid to this state's target, as drying would.
     """
     params.validate()
     targets = state_targets(params, nominal, start)
-    # a drying-path state is laid out like the fresh one (the same particle count), then takes the
-    # particles of the state before it
-    fresh = targets.start in ("fresh", "previous")
-    radius = params.derived.radius if fresh else spherical_estimate_radius(params, targets)
-    pressure = params.cell.turgor_fresh_pa if fresh else start_pressure(params, targets)
-    s = CellState(params, targets, lay_out(params, targets.contraction, radius, pressure))
     if targets.start == "previous":
         if previous is None:
             raise ValueError(f"state {nominal:g}: drying.start = previous needs the particles of the state before it")
+        s = CellState(params, targets, lay_out_from(params, targets.contraction, previous))
         s.load_particles(previous)
+    else:
+        fresh = targets.start == "fresh"
+        radius = params.derived.radius if fresh else spherical_estimate_radius(params, targets)
+        pressure = params.cell.turgor_fresh_pa if fresh else start_pressure(params, targets)
+        s = CellState(params, targets, lay_out(params, targets.contraction, radius, pressure))
     s.tau_eff = transfer_time(params, targets)
     s.tau_moisture = moisture_time(params)
     rhs.rebuild(s)
@@ -55,9 +55,10 @@ def restore_state(params: ModelParams, data: dict) -> CellState:
     """A state from :meth:`CellState.checkpoint` output. The neighbour list is rebuilt from the
     stored reference positions, so stepping on gives the same numbers as the original run."""
     start = str(data["start"])
-    # a drying-path state is laid out like the fresh state (its particle count): every array is then overwritten
-    s = new_state(params, float(data["nominal"]), start="fresh" if start == "previous" else start)
-    s.targets.start = start
+    # a drying-path state takes its layout (the particle count) from the checkpoint's own particles;
+    # every array is then overwritten
+    previous = {name: data[name] for name in CellState.PARTICLES} if start == "previous" else None
+    s = new_state(params, float(data["nominal"]), start=start, previous=previous)
     s.load(data)
     s.rebuilds -= 1  # build_list counts the rebuild below
     rhs.build_list(s)

@@ -120,6 +120,25 @@ def fluid_particle_count(params: ModelParams, pressure: float | None = None) -> 
     return fluid_shell_count(_outer_shell_radius(params, pressure), params.derived.spacing)
 
 
+def lay_out_from(params: ModelParams, contraction: float, particles: dict) -> Layout:
+    """The wall mesh of this state's rest geometry with the particles (x, m, rho: fluid first, then
+    the wall) of another state: the drying path (§11.7). The fluid count is that state's, whichever
+    layout it started from (the fresh one, or its own spherical estimate); Δ follows its fluid volume."""
+    mesh, _ = wall_mesh(params, contraction)
+    n_w = mesh.inc_start.shape[0] - 1
+    x = np.array(particles["x"], dtype=np.float64)
+    m = np.array(particles["m"], dtype=np.float64)
+    rho = np.array(particles["rho"], dtype=np.float64)
+    n_f = x.shape[0] - n_w
+    # the wall particles carry no density: a state of another wall resolution shows here
+    if n_f <= 0 or x.shape != (n_f + n_w, 3) or m.shape != rho.shape or m.shape[0] != x.shape[0] \
+            or np.count_nonzero(rho[n_f:]) or not np.all(rho[:n_f] > 0.0):
+        raise ValueError(f"previous state: {x.shape[0]} particles do not end in the {n_w} wall particles of "
+                         "this resolution")
+    spacing = float(np.sum(m[:n_f] / rho[:n_f]) / n_f) ** (1.0 / 3.0)
+    return Layout(mesh, x, m, rho, n_f, n_w, spacing)
+
+
 def lay_out(params: ModelParams, contraction: float, radius: float, start_pressure: float) -> Layout:
     """Wall at ``radius``, fluid lattice scaled with it, masses ρ(P_start)Δ³ (§3).
 

@@ -16,7 +16,8 @@ from typing import Iterable
 import numpy as np
 
 from ..params import ModelParams
-from .callbacks import Callback, EscapeCheck, History, Run, ShepardReinit, SteadyState, check_contained
+from .callbacks import (Callback, EscapeCheck, History, Run, ShepardReinit, SteadyState, check_contained,
+                        shepard_applies)
 from .integrator import new_state, restore_state, step
 from .measure import measure
 from .state import LIMITERS, CellState, Snapshot
@@ -45,7 +46,7 @@ def engine_callbacks(s: CellState, window: float) -> list[Callback]:
     n = s.params.numerics
     out: list[Callback] = [EscapeCheck(n.escape_check_every, n.intersection_check_every), History(HISTORY_EVERY),
                            SteadyState(s, window)]
-    if n.density_correction == "shepard":
+    if shepard_applies(s):
         out.append(ShepardReinit(n.shepard_every))
     return out
 

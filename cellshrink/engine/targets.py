@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass
 
 from .. import theory
-from ..params import ModelParams, contraction_factor, start_mode, turgor_target
+from ..params import NEAR_REST, ModelParams, contraction_factor, turgor_target
 from .layout import fluid_particle_count
 
 # fresh: the fresh layout; estimate: the state's own spherical estimate; previous: the steady
@@ -107,3 +107,25 @@ def start_pressure(params: ModelParams, targets: StateTargets) -> float:
     if targets.mode == "turgor":
         return targets.turgor
     return max(targets.pressure_estimate, 0.0)
+
+
+def estimate_stretch(params: ModelParams, targets: StateTargets) -> float:
+    """λ = R/R_r of the state's spherical estimate against the wall's rest radius (§11)."""
+    return spherical_estimate_radius(params, targets) / (params.derived.rest_radius * targets.contraction)
+
+
+def buckles(params: ModelParams, nominal: float) -> bool:
+    """The state's spherical estimate is a compressed sphere (λ < 1 − NEAR_REST): its wall buckles (§11)."""
+    return estimate_stretch(params, state_targets(params, nominal, "estimate")) < 1.0 - NEAR_REST
+
+
+def start_mode(p: ModelParams, nominal: float) -> str:
+    """Where a state starts (§3, §7, §11.7): the fresh state from the fresh layout, a dried one as
+    ``drying.start`` says (``estimate``: its spherical equilibrium estimate; ``previous``: the state
+    before it; ``path_below_rest``: ``previous`` where the state's estimate is a compressed sphere,
+    i.e. where it buckles, else ``estimate``)."""
+    if nominal == 1.0:
+        return "fresh"
+    if p.drying.start == "path_below_rest":
+        return "previous" if buckles(p, nominal) else "estimate"
+    return p.drying.start

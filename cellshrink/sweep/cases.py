@@ -12,7 +12,8 @@ import hashlib
 from dataclasses import dataclass
 
 from ..config import RunConfig, config_hash
-from ..params import start_mode, turgor_target
+from ..engine.targets import start_mode
+from ..params import turgor_target
 from .layout import state_folder_name
 
 
@@ -47,8 +48,9 @@ def expand_states(run_config: RunConfig) -> list[StateCase]:
 
 
 def is_drying_path(run_config: RunConfig) -> bool:
-    """The states run as a chain: each dried state starts from the state before it."""
-    return run_config.params.drying.start == "previous"
+    """Some states run as a chain: a dried state starts from the state before it (``drying.start =
+    "previous"``, or ``"path_below_rest"`` with a state that buckles)."""
+    return any(case.after is not None for case in expand_states(run_config))
 
 
 def chain_problem(run_config: RunConfig) -> str | None:
@@ -58,8 +60,8 @@ def chain_problem(run_config: RunConfig) -> str | None:
     fresh state (which always starts from the fresh layout)."""
     first = expand_states(run_config)[0]
     if first.start == "previous":
-        return (f"drying.start = 'previous': the first state of sweep.states ({first.nominal:g}) has no state "
-                "before it to start from; put the fresh state 1.0 first")
+        return (f"drying.start = '{run_config.params.drying.start}': the first state of sweep.states "
+                f"({first.nominal:g}) has no state before it to start from; put the fresh state 1.0 first")
     return None
 
 

@@ -101,7 +101,7 @@ def start_from(run_config: RunConfig, out_dir: Path, case: StateCase, recs: list
     before = recs[case.after]
     b = before.case
     head = (f"starts from the steady particles of state {b.index:02d} x={b.nominal:.2f} "
-            "(drying.start = 'previous'), which")
+            f"(drying.start = '{run_config.params.drying.start}'), which")
     if not before.finished:
         raise Blocked(f"{head} has no result of this config ({before.reason}); run state {b.index:02d} first "
                       f"(--index {b.index}), or the whole sweep")

@@ -35,7 +35,7 @@ SMALL = {"wall_subdivisions": 3}
 
 def step(s):
     """One step as run_state takes it (with the Shepard re-initialisation)."""
-    engine_step(s, density_hooks(s.params))
+    engine_step(s, density_hooks(s))
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -285,8 +285,32 @@ def test_drying_path_start_takes_the_previous_particles():
     restored = restore_state(p, nxt.checkpoint())
     assert restored.targets.start == "previous" and np.array_equal(restored.x, nxt.x)
     other = _params(drying={"mode": "moisture", "start": "previous"}, resolution={"wall_subdivisions": 2})
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(ValueError, match="wall particles of this resolution"):
         new_state(other, 0.8, previous=first.particles())
+
+
+def test_drying_path_from_an_estimate_start_keeps_its_fluid_count():
+    """A drying-path state after a state started from its own estimate (drying.start =
+    "path_below_rest") takes that state's particles, although their fluid count is not the fresh
+    layout's; restored from a checkpoint it is the same state."""
+    p = _params(drying={"mode": "moisture", "start": "estimate"})
+    before = new_state(p, 0.6)
+    for _ in range(20):
+        step(before)
+    fresh_count = new_state(p, 1.0).n_fluid
+    assert before.n_fluid != fresh_count
+    nxt = new_state(p, 0.5, start="previous", previous=before.particles())
+    assert nxt.n_fluid == before.n_fluid and nxt.n_wall == before.n_wall
+    assert np.array_equal(nxt.x, before.x) and np.array_equal(nxt.v, before.v)
+    assert np.array_equal(nxt.rho, before.rho) and nxt.mass_initial == fluid_mass(before.m, before.n_fluid)
+    for _ in range(30):
+        step(nxt)
+    restored = restore_state(p, nxt.checkpoint())
+    assert restored.targets.start == "previous"
+    step(nxt)
+    step(restored)
+    for name in ("x", "v", "rho", "m"):
+        assert np.array_equal(getattr(restored, name), getattr(nxt, name))
 
 
 def test_compressed_estimate_gets_the_seeded_imperfection():
@@ -300,3 +324,22 @@ def test_compressed_estimate_gets_the_seeded_imperfection():
     above_rest = new_state(p, 0.5)
     r = np.linalg.norm(above_rest.x[above_rest.n_fluid:], axis=1)
     assert r.std() < 1e-12 * r.mean()  # a stretched sphere is laid out perfect
+
+
+def test_shepard_above_rest_leaves_out_the_buckled_states():
+    """numerics.density_correction = "shepard_above_rest": a state above the wall's rest size takes
+    the numbers of "shepard" bit for bit, a buckled one (its estimate a compressed sphere) those of
+    "none"."""
+    from cellshrink.engine.callbacks import shepard_applies
+    from cellshrink.engine.targets import buckles
+
+    mixed = _params(numerics={"density_correction": "shepard_above_rest"})
+    assert not buckles(mixed, 0.5) and buckles(mixed, 0.1)
+    for nominal, like in ((0.5, "shepard"), (0.1, "none")):
+        a, b = new_state(mixed, nominal), new_state(_params(numerics={"density_correction": like}), nominal)
+        assert shepard_applies(a) == (like == "shepard")
+        for _ in range(45):  # past two re-normalisations (every 20 steps)
+            step(a)
+            step(b)
+        for name in ("x", "v", "rho"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), (nominal, name)

@@ -246,3 +246,43 @@ def test_a_failed_link_blocks_the_rest_of_the_chain(tmp_path):
     assert (out / "states" / FOLDERS[0] / "result.json").exists()
     assert (out / "states" / FOLDERS[1] / "failed.json").exists() and not (out / "states" / FOLDERS[2]).exists()
     assert "1 blocked" in done.stdout
+
+
+HYBRID = ["--set", "drying.start=path_below_rest", "--set", "sweep.states=[1.0, 0.5, 0.2, 0.1]"]
+
+
+def test_path_below_rest_chains_only_the_buckled_states(tmp_path):
+    """drying.start = "path_below_rest" on the smoke cell (X_rest 0.124 by mass; 0.1 is the only state
+    whose estimate is a compressed sphere): 1.0, 0.5 and 0.2 start on their own, side by side, with the
+    numbers of the estimate start; 0.1 starts from the steady particles of 0.2, whose fluid count is
+    that of 0.2's own estimate, not the fresh layout's."""
+    rc = resolve_config(SMOKE, HYBRID[1::2])
+    from cellshrink.sweep.cases import expand_states
+    assert [(c.start, c.after) for c in expand_states(rc)] == [("fresh", None), ("estimate", None),
+                                                                ("estimate", None), ("previous", 2)]
+    from cellshrink.sweep.chain import dependencies, parallel_width
+    assert dependencies(rc, [0, 1, 2, 3]) == {3: 2} and parallel_width(rc, [0, 1, 2, 3]) == 3  # the job chain
+    out = tmp_path / "hybrid"
+    done = cli("run", SMOKE, "--out", out, *HYBRID, "--jobs", "2")
+    assert done.returncode in (0, 1), done.stdout + done.stderr
+    assert "2 at a time" in done.stdout and "Traceback" not in done.stderr and "BLOCKED" not in done.stderr
+    folders = ["00_x1.00", "01_x0.50", "02_x0.20", "03_x0.10"]
+    results = [result(out, f) for f in folders]
+    assert [r["start_mode"] for r in results] == ["fresh", "estimate", "estimate", "previous"]
+    assert results[3]["started_from"]["state_index"] == 2
+    assert results[3]["started_from"]["particles_sha256"] == results[2]["final_particles"]["sha256"]
+    particles = rio.read_particles(out / "states" / folders[2] / "final_particles.npz")
+    assert particles["x"].shape[0] == results[2]["stats"]["n_fluid"] + results[2]["stats"]["n_wall"]
+    assert results[2]["stats"]["n_fluid"] != results[0]["stats"]["n_fluid"]
+    assert results[3]["stats"]["n_fluid"] == results[2]["stats"]["n_fluid"]
+    # the states above the rest size are those of the plain estimate start, bit for bit
+    plain = tmp_path / "plain"
+    done = cli("run", SMOKE, "--out", plain, "--set", "sweep.states=[1.0, 0.5, 0.2, 0.1]", "--states", "0.5,0.2")
+    for f in folders[1:3]:
+        assert result(plain, f)["metrics"] == result(out, f)["metrics"]
+    # the same numbers state by state, as SLURM array tasks would run them
+    tasks = tmp_path / "tasks"
+    for index in range(4):
+        done = cli("run", SMOKE, "--out", tasks, *HYBRID, "--index", str(index))
+        assert "BLOCKED" not in done.stderr, done.stderr
+    assert differences(out, tasks) == []

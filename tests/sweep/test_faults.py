@@ -329,7 +329,7 @@ def test_checkpoint_restore_bitwise_through_npz(tmp_path):
 
     def advance(s, steady, steps):  # the stepping of run_state: a step, then the steady-window bookkeeping
         run = Run(s, steady.window)
-        hooks = engine.density_hooks(params)
+        hooks = engine.density_hooks(s)
         for _ in range(steps):
             engine.step(s, hooks)
             steady.after_step(run)
