@@ -27,7 +27,7 @@ REQUIRED_COLUMNS = [
     "section_perimeter_m", "diameter_eq_m", "feret_m", "sphericity", "roundness", "area_surface_norm",
     "area_section_norm", "diameter_norm", "perimeter_norm", "n_fluid", "n_wall", "particle_steps_per_s",
     "section_circularity", "section_roundness_imagej", "section_aspect_ratio", "section_major_m",
-    "section_minor_m", "section_compactness", "section_solidity", "section_loops", "section_holes",
+    "section_minor_m", "section_compactness", "section_solidity", "section_loops", "section_holes", "wall_off_fluid",
 ]
 
 

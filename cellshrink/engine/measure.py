@@ -35,6 +35,13 @@ def self_contact_pairs(s: CellState) -> int:
     return int(np.count_nonzero(np.abs(s.fself).sum(axis=1)))
 
 
+def wall_off_fluid(s: CellState) -> float:
+    """Share of the wall particles that feel no contact force: no fluid particle within r_c. A
+    buckled wall has a few per cent (the outer sheet of a fold pressed onto itself); far more means
+    the fluid has come off the wall (§11.3)."""
+    return float(np.mean(~np.any(s.fcontact[s.n_fluid:] != 0.0, axis=1)))
+
+
 def measure(s: CellState) -> dict[str, float]:
     """Shape metrics of the wall mesh plus fluid and pressure measures of the current state."""
     p = s.params
@@ -74,6 +81,7 @@ def measure(s: CellState) -> dict[str, float]:
         mass_initial_kg=s.mass_initial,
         bending_energy_j=s.bending_energy,
         self_contact_pairs=self_contact_pairs(s),
+        wall_off_fluid=wall_off_fluid(s),
         r0_m=s.r0,
         r0_follows_wall=bool(s.r0 > s.params.contact.r0_factor * s.h / s.params.resolution.smoothing_eta),
     )

@@ -62,6 +62,7 @@ METRIC_COLUMNS: tuple[tuple[str, str], ...] = (
     ("section_solidity", "metrics"),
     ("section_loops", "metrics"),
     ("section_holes", "metrics"),
+    ("wall_off_fluid", "metrics"),
     ("area_surface_norm", "derived"),
     ("area_section_norm", "derived"),
     ("diameter_norm", "derived"),

@@ -98,12 +98,30 @@ def merge_results(out_dir: Path, run_config: RunConfig | None = None) -> MergeRe
             fresh = next(c for c in expand_states(run_config) if c.nominal == 1.0)
             warnings.append(f"warning: {out_dir}: the fresh state {fresh.folder} has no result, so x_over_x0 and "
                             f"the *_norm columns of {METRICS_CSV} are NaN (run it: --states 1.0)")
+        warnings += off_wall_warnings(found)
         rows = rio.metrics_rows(found)
         remove_stale_run_temps(folder)
         retry_removed(lambda: rio.write_metrics_csv(folder.metrics_csv, rows))
         summary = _summary(run_config, rows, missing, warnings)
         retry_removed(lambda: rio.write_json(folder.metrics_json, summary))
     return MergeReport(folder.metrics_csv, [r["state_index"] for r in rows], missing, warnings, folder.metrics_json)
+
+
+# a buckled wall keeps a few per cent of its particles out of contact (folds pressed onto themselves:
+# apple 0.1, 0.6-5.4 %); a dried carrot cell whose fluid came off the wall, 63 % (docs/validation.md)
+OFF_WALL_WARN = 0.10
+
+
+def off_wall_warnings(results: list[dict]) -> list[str]:
+    """One warning per state whose fluid has come off the wall (``wall_off_fluid`` above 10 %)."""
+    out = []
+    for r in results:
+        share = r.get("metrics", {}).get("wall_off_fluid")
+        if share is not None and share > OFF_WALL_WARN:
+            out.append(f"warning: state {r['state_index']:02d} x={r['state_nominal']:.2f}: {100 * share:.0f} % of the wall "
+                       "particles have no fluid within the contact range, the fluid has come off the wall (its "
+                       "metrics describe the wall, not a cell filled with water; docs/validation.md, carrot)")
+    return out
 
 
 def _summary(run_config: RunConfig, rows: list[dict], missing: list[tuple[StateCase, str]],
