@@ -12,6 +12,7 @@ import math
 
 from . import theory
 from .config import RunConfig
+from .engine.targets import compressed
 from .params import CONTAINMENT_RATIO, NEAR_REST
 
 # γΔt/m_w of the implicit dashpot measured stable (the symmetric sweep ran clean up to 7.9; D11)
@@ -94,9 +95,7 @@ def regime(stretch: float) -> str:
     """Where a state's wall is, from λ = R/R_r of its spherical estimate (§11)."""
     if stretch > 1.0 + NEAR_REST:
         return "wall in tension"
-    if stretch >= 1.0 - NEAR_REST:
-        return "near rest"
-    return COMPRESSED
+    return COMPRESSED if compressed(stretch) else "near rest"
 
 
 def rest_moisture(params) -> tuple[float, float]:

@@ -53,12 +53,13 @@ def state_targets(params: ModelParams, nominal: float, start: str | None = None)
     mode = params.drying.mode
     mass = nominal * fresh_layout_mass(params) if mode == "moisture" else math.nan
     turgor = turgor_target(params, nominal)
-    t = StateTargets(nominal, mode, turgor, mass, contraction_factor(params, nominal),
-                     start or start_mode(params, nominal), math.nan)
+    t = StateTargets(nominal, mode, turgor, mass, contraction_factor(params, nominal), start or "", math.nan)
     c = params.cell
     rest = params.derived.rest_radius * t.contraction
-    t.pressure_estimate = theory.wall_pressure(spherical_estimate_radius(params, t) / rest, c.wall_shear_modulus_pa,
-                                               c.wall_thickness_m, rest)
+    stretch = spherical_estimate_radius(params, t) / rest
+    t.pressure_estimate = theory.wall_pressure(stretch, c.wall_shear_modulus_pa, c.wall_thickness_m, rest)
+    if not start:
+        t.start = _start_rule(params, nominal, stretch)
     # below the wall's rest size the unbuckled estimate (a compressed sphere) says nothing of the
     # turgor of the buckled cell, whose scale is the buckling pressure: the floor applies
     scale = abs(turgor) if mode == "turgor" else max(t.pressure_estimate, 0.0)
@@ -114,18 +115,29 @@ def estimate_stretch(params: ModelParams, targets: StateTargets) -> float:
     return spherical_estimate_radius(params, targets) / (params.derived.rest_radius * targets.contraction)
 
 
+def compressed(stretch: float) -> bool:
+    """A spherical estimate below the wall's rest size by more than NEAR_REST: a compressed sphere,
+    whose wall buckles (§11)."""
+    return stretch < 1.0 - NEAR_REST
+
+
 def buckles(params: ModelParams, nominal: float) -> bool:
-    """The state's spherical estimate is a compressed sphere (λ < 1 − NEAR_REST): its wall buckles (§11)."""
-    return estimate_stretch(params, state_targets(params, nominal, "estimate")) < 1.0 - NEAR_REST
+    """The state's spherical estimate is a compressed sphere: its wall buckles (§11)."""
+    return compressed(estimate_stretch(params, state_targets(params, nominal, "estimate")))
 
 
-def start_mode(p: ModelParams, nominal: float) -> str:
-    """Where a state starts (§3, §7, §11.7): the fresh state from the fresh layout, a dried one as
-    ``drying.start`` says (``estimate``: its spherical equilibrium estimate; ``previous``: the state
-    before it; ``path_below_rest``: ``previous`` where the state's estimate is a compressed sphere,
-    i.e. where it buckles, else ``estimate``)."""
+def _start_rule(p: ModelParams, nominal: float, stretch: float) -> str:
+    """Where a state starts (§3, §7, §11.7), given the stretch of its spherical estimate: the fresh
+    state from the fresh layout, a dried one as ``drying.start`` says (``estimate``: its spherical
+    equilibrium estimate; ``previous``: the state before it; ``path_below_rest``: ``previous`` where
+    the estimate is a compressed sphere, else ``estimate``)."""
     if nominal == 1.0:
         return "fresh"
     if p.drying.start == "path_below_rest":
-        return "previous" if buckles(p, nominal) else "estimate"
+        return "previous" if compressed(stretch) else "estimate"
     return p.drying.start
+
+
+def start_mode(p: ModelParams, nominal: float) -> str:
+    """Where the state with nominal moisture ``nominal`` starts (:func:`_start_rule`)."""
+    return state_targets(p, nominal).start
