@@ -116,6 +116,10 @@ class NumericsSpec:
     negative_pressure: str = "artificial"
     tensile_eps: float = 0.2
     pressure_floor_pa: float = 0.0
+    # ambient pressure p_a below the wall's rest size (eq. A1, D13): in the fluid and on the outside of
+    # the wall; p_a = ratio × the wall's buckling pressure p_c, or background_pressure_pa if > 0
+    background_pressure_ratio: float = 4.0
+    background_pressure_pa: float = 0.0
     escape_check_every: int = 500
     intersection_check_every: int = 500
     seed: int = 0
@@ -201,6 +205,8 @@ BOUNDS: dict[tuple[str, str], tuple[float | None, bool, float | None, bool]] = {
     ("numerics", "shepard_every"): (1, False, None, False),
     ("numerics", "delta_coefficient"): (0.0, False, 1.0, False),
     ("numerics", "tensile_eps"): (0.0, False, 1.0, False),
+    ("numerics", "background_pressure_ratio"): (0.0, False, None, False),
+    ("numerics", "background_pressure_pa"): (0.0, False, None, False),
     ("numerics", "escape_check_every"): (1, False, None, False),
     ("numerics", "intersection_check_every"): (1, False, None, False),
     ("numerics", "seed"): (0, False, None, False),
@@ -341,6 +347,8 @@ class Derived:
     transfer_time_fresh: float  # τ at the fresh state, unaccelerated
     wall_damping: float  # γ on each bond (D11)
     bending_rigidity: float  # κ of the wall (0 with wall.bending off)
+    buckling_pressure: float  # p_c = 4√(κY)/R_r², Y = 4 G T0 (§11.6; 0 with bending off)
+    background_pressure: float  # p_a of the states below rest (eq. A1, D13)
 
     @classmethod
     def from_params(cls, p: ModelParams) -> "Derived":
@@ -359,6 +367,9 @@ class Derived:
         wall_mass = p.wall.mass_fraction * p.fluid.density_kg_m3 * theory.sphere_volume(radius)
         tau = theory.transfer_time(radius, lam, c.wall_shear_modulus_pa, c.wall_thickness_m, rest,
                                    p.wall.permeability_m_pa_s)
+        kappa = (0.0 if not p.wall.bending else p.wall.bending_rigidity_j
+                 or theory.shell_bending_rigidity(c.wall_shear_modulus_pa, c.wall_thickness_m))
+        p_c = theory.classical_buckling_pressure(kappa, 4.0 * c.wall_shear_modulus_pa * c.wall_thickness_m, rest)
         return cls(
             radius=radius,
             stretch_fresh=lam,
@@ -373,21 +384,8 @@ class Derived:
             transfer_time_fresh=tau,
             wall_damping=p.wall.damping_n_s_m or theory.bond_damping(
                 p.wall.damping_ratio, c.wall_shear_modulus_pa, c.wall_thickness_m, wall_mass / n_wall),
-            bending_rigidity=(0.0 if not p.wall.bending else p.wall.bending_rigidity_j
-                              or theory.shell_bending_rigidity(c.wall_shear_modulus_pa, c.wall_thickness_m)),
+            bending_rigidity=kappa,
+            buckling_pressure=p_c,
+            background_pressure=p.numerics.background_pressure_pa or p.numerics.background_pressure_ratio * p_c,
         )
 
-
-def turgor_target(p: ModelParams, nominal: float) -> float:
-    """P_n of the state with nominal moisture X_n in turgor mode (§7): the linear law P_n = P_T0 · X_n.
-    NaN in moisture mode, where the turgor is an output (§11.1), except for the fresh state (P_T0)."""
-    if p.drying.mode == "moisture" and nominal != 1.0:
-        return math.nan
-    return p.cell.turgor_fresh_pa * nominal
-
-
-def contraction_factor(p: ModelParams, nominal: float) -> float:
-    """Rest-length factor s(X) of the wall contraction option (§5): 1, or 1 − c(1 − X_n)."""
-    if p.wall.contraction == "linear":
-        return 1.0 - p.wall.contraction_coefficient * (1.0 - nominal)
-    return 1.0

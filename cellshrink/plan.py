@@ -184,9 +184,12 @@ def _containment_warnings(params, states: list[StatePlan]) -> list[str]:
 
 
 def _drying_path_warnings(params, states: list[StatePlan]) -> list[str]:
-    """The drying path into states that buckle, with the Shepard re-normalisation: measured, the
-    apple fluid opens a cavity on the way to X/X0 = 0.1 (docs/validation.md, the route)."""
+    """The drying path into states that buckle, with the Shepard re-normalisation and no ambient
+    pressure: measured, the apple fluid opens a cavity on the way to X/X0 = 0.1 (docs/validation.md,
+    the route); with the ambient of D13 (the default) the same path converges with the fluid on the wall."""
     if params.numerics.density_correction != "shepard":  # "shepard_above_rest" leaves the buckled states out
+        return []
+    if params.derived.background_pressure > 0.0:  # the fluid below rest is not under tension
         return []
     buckled = [s for s in states if s.regime == COMPRESSED and s.start == "previous"]
     if not buckled:
@@ -194,4 +197,5 @@ def _drying_path_warnings(params, states: list[StatePlan]) -> list[str]:
     return [f"drying.start = {params.drying.start} with numerics.density_correction = shepard: at X/X0 = "
             + ", ".join(f"{s.nominal:g}" for s in buckled) + " the fluid is under tension and the "
             "re-normalised fluid opens a cavity on this route (measured on apple at 0.1; docs/validation.md); "
-            "set numerics.density_correction = \"shepard_above_rest\" (or \"none\")"]
+            "set numerics.density_correction = \"shepard_above_rest\" (or \"none\"), or keep the ambient pressure "
+            "(numerics.background_pressure_ratio > 0)"]

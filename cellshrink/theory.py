@@ -143,6 +143,11 @@ def shell_bending_rigidity(shear_modulus: float, thickness: float) -> float:
     return shear_modulus * thickness**3 / 3.0
 
 
+def classical_buckling_pressure(kappa: float, young_2d: float, radius: float) -> float:
+    """p_c = 4√(κY)/R² of a thin spherical shell (§11.6); the W1 network's Y is 4 G T0."""
+    return 4.0 * math.sqrt(kappa * young_2d) / radius**2
+
+
 def sound_speed(modulus: float, rho0: float) -> float:
     """Speed of sound of the weakly compressible fluid, c = √(K/ρ0) (eq. F3)."""
     return math.sqrt(modulus / rho0)

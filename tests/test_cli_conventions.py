@@ -137,14 +137,16 @@ def test_validate_warns_about_a_dashpot_beyond_its_stable_range():
 
 
 def test_validate_warns_about_the_drying_path_into_buckled_states_with_shepard():
+    """Only without the ambient pressure of D13: with it (the default) the path converged."""
     states = "sweep.states=[1.0, 0.5, 0.1]"
-    done = cli("validate", SMOKE, "--set", states, "--set", "drying.start=previous")
+    gauge = "numerics.background_pressure_ratio=0"
+    done = cli("validate", SMOKE, "--set", states, "--set", "drying.start=previous", "--set", gauge)
     assert done.returncode == 0, done.stderr
     warning = [line for line in done.stdout.splitlines() if "warning" in line and "opens a cavity" in line]
     assert len(warning) == 1, done.stdout
     assert "X/X0 = 0.1 " in warning[0] and "0.5" not in warning[0] and "density_correction" in warning[0]
-    for fine in (["--set", "numerics.density_correction=none", "--set", "drying.start=previous"],
-                 ["--set", "drying.start=estimate"]):
+    for fine in (["--set", "numerics.density_correction=none", "--set", "drying.start=previous", "--set", gauge],
+                 ["--set", "drying.start=estimate", "--set", gauge], ["--set", "drying.start=previous"]):
         done = cli("validate", SMOKE, "--set", states, *fine)
         assert done.returncode == 0 and "opens a cavity" not in done.stdout, done.stdout
 
@@ -181,3 +183,14 @@ def test_food_keys_through_set():
     done = cli("validate", SMOKE, "--set", "cell.food=grape")
     assert done.returncode == 2 and "cell.food" in one_line(done.stderr)
     assert cli("list", SMOKE, "--set", "cell.food=custom").returncode == 0
+
+
+def test_validate_names_the_ambient_pressure_and_the_states_below_rest():
+    done = cli("validate", ROOT / "configs" / "apple.toml")
+    line = [x for x in done.stdout.splitlines() if x.strip().startswith("ambient pressure")]
+    assert len(line) == 1, done.stdout
+    assert "3185 Pa (4 x the wall's buckling pressure 796.3 Pa)" in line[0] and line[0].endswith("X/X0 = 0.1"), line[0]
+    absolute = cli("validate", ROOT / "configs" / "apple.toml", "--set", "numerics.background_pressure_pa=5000")
+    assert "5000 Pa (numerics.background_pressure_pa)" in absolute.stdout, absolute.stdout
+    off = cli("validate", ROOT / "configs" / "apple.toml", "--set", "numerics.background_pressure_ratio=0")
+    assert off.returncode == 0 and "ambient pressure" not in off.stdout

@@ -93,6 +93,13 @@ def _print_plan(config: Path, run_config, plan) -> None:
         echo("  density           shepard_above_rest: Shepard re-normalisation at X/X0 = "
              + (", ".join(f"{x:g}" for x in on) or "none of the states") + "; none in the buckled states"
              + (" " + ", ".join(f"{x:g}" for x in off) if off else " (there are none)"))
+    p_a = p.derived.background_pressure
+    if p_a > 0.0:
+        below = [s.nominal for s in plan.states if s.stretch_estimate < 1.0]
+        source = ("numerics.background_pressure_pa" if p.numerics.background_pressure_pa else
+                  f"{p.numerics.background_pressure_ratio:g} x the wall's buckling pressure {p.derived.buckling_pressure:.4g} Pa")
+        echo(f"  ambient pressure  {p_a:.4g} Pa ({source}) in the fluid and on the outside of the wall below its rest size "
+             "(docs/model.md D13): X/X0 = " + (", ".join(f"{x:g}" for x in below) or "none of the states"))
     echo("  per state         nominal  tau_eff [s]  window [s]  ~steps  lambda   regime")
     for s in plan.states:
         note = "; r0 follows the wall" if s.r0_follows_wall else ""

@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from .. import theory
+from ..physics.ambient import ambient_pressure_forces
 from ..physics.integrate import fluid_volume, total_acceleration, wall_normal_load
 from ..physics.interactions import continuity_rates, pair_forces, pressure_terms
 from ..physics.neighbours import build_neighbour_list, max_displacement_sq
@@ -83,12 +84,14 @@ def continuity(s: CellState) -> None:
 
 
 def evaluate(s: CellState) -> None:
-    """All forces at the current positions (F4, F5, F8, C1, SC1, W1, W3 explicit, B3), then the turgor P̄ (§7)."""
+    """All forces at the current positions (F4, F5, F8, C1, SC1, W1, W3 explicit, B3, A1), then the
+    turgor P̄ (§7): the net outward normal load on the wall per area, contact plus ambient."""
     p = s.params
     nf = s.n_fluid
     n = p.numerics
     tensile_eps = n.tensile_eps if n.negative_pressure == "artificial" else 0.0
-    pressure_terms(s.rho, nf, p.fluid.density_kg_m3, p.fluid.modulus_pa, n.negative_pressure == "clamp",
+    p_a = s.background
+    pressure_terms(s.rho, nf, p.fluid.density_kg_m3, p.fluid.modulus_pa, p_a, n.negative_pressure == "clamp",
                    n.pressure_floor_pa, tensile_eps, s.p_over_rho2, s.inv_rho, s.tensile)
     pair_forces(s.x, s.v, s.m, nf, s.nl_start, s.nl, s.fpair, s.h, s.kernel, p.fluid.viscosity_pa_s, s.p_over_rho2,
                 s.inv_rho, s.tensile, s.h / p.resolution.smoothing_eta, (s.r0, s.rc, s.d_rep, s.d_att),
@@ -100,9 +103,11 @@ def evaluate(s: CellState) -> None:
         s.bending_energy = bending_forces(s.x, nf, s.hinges, s.theta0, s.k_hinge, s.hinge_start, s.hinge_index,
                                           s.hinge_slot, *s.hinge_work, s.fbond, s.kbend)
         s.kt_wall += s.kbend  # the wall-spring limit of Δt covers the bending stiffness (eq. B5)
-    total_acceleration(s.m, nf, s.acc_sph, s.fcontact, s.fbond, s.fself, s.acc)
+    projected = ambient_pressure_forces(s.x, nf, s.triangles, p_a, s.fambient) if p_a > 0.0 else 0.0
+    total_acceleration(s.m, nf, s.acc_sph, s.fcontact, s.fbond, s.fself, s.fambient, s.acc)
     s.volume, s.wall_area = mesh_measures(s.x, nf, s.triangles, s.normals)
     load, load_abs = wall_normal_load(s.fcontact, nf, s.normals)
+    load -= p_a * projected
     s.turgor = load / s.wall_area
     s.turgor_abs = load_abs / s.wall_area
     s.pair_evaluations += int(s.nl_start[-1])

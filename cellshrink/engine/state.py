@@ -51,6 +51,14 @@ class SimulationError(RuntimeError):
         self.snapshot = snapshot
 
 
+def ambient_pressure(params: ModelParams, targets: StateTargets) -> float:
+    """The ambient pressure p_a of the state (eq. A1, docs/model.md D13): the configured one
+    (``Derived.background_pressure``) where the state's spherical estimate is below the wall's rest
+    size (the wall law gives a negative turgor there and the fluid would be under tension), 0 above
+    it, where the fluid is in compression anyway and every state runs as verified without it."""
+    return params.derived.background_pressure if targets.pressure_estimate < 0.0 else 0.0
+
+
 class CellState:
     """All mutable data of one cell run, allocated from a :class:`~.layout.Layout`."""
 
@@ -89,6 +97,8 @@ class CellState:
         self.fbond = np.zeros((n_w, 3))
         self.kt_wall = np.zeros(n_w)
         self.fself = np.zeros((n_w, 3))
+        self.fambient = np.zeros((n_w, 3))  # the outside pressure's load (eq. A1), zero when p_a = 0
+        self.background = ambient_pressure(params, targets)
         self.kbend = np.zeros(n_w)
         self.hinge_work = bending_workspace(self.hinges.shape[0] if self.bending else 0)
         self.bending_energy = 0.0

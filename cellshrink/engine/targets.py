@@ -10,12 +10,27 @@ import math
 from dataclasses import dataclass
 
 from .. import theory
-from ..params import NEAR_REST, ModelParams, contraction_factor, turgor_target
+from ..params import NEAR_REST, ModelParams
 from .layout import fluid_particle_count
 
 # fresh: the fresh layout; estimate: the state's own spherical estimate; previous: the steady
 # particles of the state before it in the sweep (the drying path, §11.7)
 START_MODES = ("fresh", "estimate", "previous")
+
+
+def turgor_target(p: ModelParams, nominal: float) -> float:
+    """P_n of the state with nominal moisture X_n in turgor mode (§7): the linear law P_n = P_T0 · X_n.
+    NaN in moisture mode, where the turgor is an output (§11.1), except for the fresh state (P_T0)."""
+    if p.drying.mode == "moisture" and nominal != 1.0:
+        return math.nan
+    return p.cell.turgor_fresh_pa * nominal
+
+
+def contraction_factor(p: ModelParams, nominal: float) -> float:
+    """Rest-length factor s(X) of the wall contraction option (§5): 1, or 1 − c(1 − X_n)."""
+    if p.wall.contraction == "linear":
+        return 1.0 - p.wall.contraction_coefficient * (1.0 - nominal)
+    return 1.0
 
 
 @dataclass

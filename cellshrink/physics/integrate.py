@@ -8,9 +8,10 @@ from numba import njit, prange
 
 
 @njit(cache=True, parallel=True)
-def total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, fself, acc):
-    """a_i = a_sph + f_contact/m for fluid; (f_bond + f_contact + f_self)/m for wall (f_bond holds
-    the bond, dashpot and bending forces, f_self the self-contact)."""
+def total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc):
+    """a_i = a_sph + f_contact/m for fluid; (f_bond + f_contact + f_self + f_ambient)/m for wall
+    (f_bond holds the bond, dashpot and bending forces, f_self the self-contact, f_ambient the
+    outside pressure of eq. A1)."""
     n = m.shape[0]
     for i in prange(n):
         inv = 1.0 / m[i]
@@ -20,7 +21,7 @@ def total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, fself, acc):
         else:
             w = i - n_fluid
             for d in range(3):
-                acc[i, d] = (fbond[w, d] + fcontact[i, d] + fself[w, d]) * inv
+                acc[i, d] = (fbond[w, d] + fcontact[i, d] + fself[w, d] + fambient[w, d]) * inv
 
 
 @njit(cache=True, parallel=True)

@@ -136,12 +136,13 @@ def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corr
 
 
 @njit(cache=True, parallel=True)
-def pressure_terms(rho, n_fluid, rho0, modulus, clamp_pressure, pressure_floor, tensile_eps, p_over_rho2, inv_rho,
-                   tensile):
-    """Per-particle P_i/ρ_i² (with the clamp of the momentum equation, §4, when ``clamp_pressure``),
-    1/ρ_i, and the artificial-pressure factor R_i of eq. F8 (0 unless ``tensile_eps`` > 0 and P_i < 0)."""
+def pressure_terms(rho, n_fluid, rho0, modulus, background, clamp_pressure, pressure_floor, tensile_eps, p_over_rho2,
+                   inv_rho, tensile):
+    """Per-particle P_i/ρ_i² with P_i the gauge pressure of eq. F3 plus the ambient ``background``
+    (eq. A1; 0 = gauge) and the clamp of the momentum equation (§4) when ``clamp_pressure``; 1/ρ_i;
+    and the artificial-pressure factor R_i of eq. F8 (0 unless ``tensile_eps`` > 0 and P_i < 0)."""
     for i in prange(n_fluid):
-        p = eos_pressure(rho[i], rho0, modulus)
+        p = eos_pressure(rho[i], rho0, modulus) + background
         if clamp_pressure and p < pressure_floor:
             p = pressure_floor
         inv = 1.0 / rho[i]

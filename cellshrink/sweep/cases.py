@@ -12,8 +12,7 @@ import hashlib
 from dataclasses import dataclass
 
 from ..config import RunConfig, config_hash
-from ..engine.targets import start_mode
-from ..params import turgor_target
+from ..engine.targets import start_mode, turgor_target
 from .layout import state_folder_name
 
 
@@ -107,3 +106,4 @@ def select_indices(run_config: RunConfig, *, index: int | None = None,
             picked.extend(i for i in match if i not in picked)
         chosen = [i for i in chosen if i in picked]
     return chosen
+

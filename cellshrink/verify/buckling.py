@@ -45,19 +45,19 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from .. import theory
+from ..theory import classical_buckling_pressure
 from ..geometry import (bond_incidence, bond_rest_areas, hinge_incidence, icosphere, icosphere_bond_length_stats,
                         mesh_edges, mesh_hinges)
 from ..params import ModelParams
+from ..physics.ambient import volume_gradient
 from ..physics.bending import bending_forces, bending_workspace, hinge_angles, hinge_rest_state
 from ..physics.integrate import drift, kick
 from ..physics.interactions import pair_forces
 from ..physics.intersection import wall_self_intersections
 from ..physics.neighbours import build_neighbour_list, max_displacement_sq
 from ..physics.self_contact import self_contact_strength, wall_exclusion_csr
-from ..physics.vec3 import triangle_terms
 from ..physics.wall import implicit_dashpot, wall_bond_forces
 
 BENCHMARK_THICKNESS = 0.8e-6  # m: ℓ_b = 6.3 rest bonds at level 4 and R_r = 40.7 µm
@@ -70,11 +70,6 @@ def network_moduli(shear_modulus: float, thickness: float) -> tuple[float, float
     """(Y, ν, K, μ) = (4 G T0, 1/3, 3 G T0, 3/2 G T0) of the W1 network, orientation-averaged."""
     gt = shear_modulus * thickness
     return 4.0 * gt, 1.0 / 3.0, 3.0 * gt, 1.5 * gt
-
-
-def classical_buckling_pressure(kappa: float, young_2d: float, radius: float) -> float:
-    """p_c = 4√(κY)/R² of a thin spherical shell (§11.6)."""
-    return 4.0 * math.sqrt(kappa * young_2d) / radius**2
 
 
 def buckling_wavelength(kappa: float, young_2d: float, radius: float) -> float:
@@ -93,30 +88,12 @@ def benchmark_rest_radius() -> float:
     return ModelParams.for_food("apple").derived.rest_radius
 
 
-@njit(cache=True)
-def volume_gradient(x, triangles, grad_out):
-    """Enclosed volume V of the closed mesh; ∂V/∂x_i = Σ_{t∋i} N_t/6 into ``grad_out`` (V,3),
-    N_t = (x_b − x_a) × (x_c − x_a) (module docstring). Serial scatter over the triangles."""
-    grad_out[:] = 0.0
-    vol = 0.0
-    for t in range(triangles.shape[0]):
-        a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
-        nrm, triple = triangle_terms((x[a, 0], x[a, 1], x[a, 2]), (x[b, 0], x[b, 1], x[b, 2]),
-                                     (x[c, 0], x[c, 1], x[c, 2]))
-        vol += triple / 6.0
-        for q in range(3):
-            i = triangles[t, q]
-            for k in range(3):
-                grad_out[i, k] += nrm[k] / 6.0
-    return vol
-
-
 def pressure_nodal_forces(x, triangles, pressure: float) -> tuple[np.ndarray, float]:
     """Nodal forces F_i = −p ∂V/∂x_i of a uniform external ``pressure`` p (> 0 pushes inward) on
     the closed wall mesh ``x`` (V,3), ``triangles`` (F,3), as the driver applies them; returns (F, V)."""
     xx = np.ascontiguousarray(x, dtype=np.float64)
     grad = np.empty_like(xx)
-    vol = volume_gradient(xx, np.ascontiguousarray(triangles, dtype=np.int64), grad)
+    vol = volume_gradient(xx, 0, np.ascontiguousarray(triangles, dtype=np.int64), grad)
     return -pressure * grad, vol
 
 
@@ -179,7 +156,7 @@ def _make_wall(params: ModelParams, rest_radius: float, imperfection: float, kin
     w = _Wall(tris, edges, bond_incidence(n, edges), l0, area0, hinges,
               (*hinge_rest_state(rest, hinges, kappa), *hinge_incidence(n, hinges)), wall_exclusion_csr(n, edges),
               contact, params.derived.wall_mass_total / n, c.wall_shear_modulus_pa * c.wall_thickness_m,
-              params.derived.wall_damping, kappa, rest_radius, volume_gradient(rest, tris, np.empty_like(rest)),
+              params.derived.wall_damping, kappa, rest_radius, volume_gradient(rest, 0, tris, np.empty_like(rest)),
               float(area0.sum()))
     return w, _State(moved, w.mass, hinges.shape[0])
 
@@ -204,7 +181,7 @@ def _forces(w: _Wall, s: _State, v_target: float, k_control: float) -> tuple[flo
         bending_forces(s.x, 0, w.hinges, *w.bend, *s.bend_ws, s.f, s.kb)
     if w.contact[0] > 0.0:
         _self_contact(w, s)
-    vol = volume_gradient(s.x, w.triangles, s.gradv)
+    vol = volume_gradient(s.x, 0, w.triangles, s.gradv)
     p = k_control * (vol - v_target) / w.v_rest
     np.multiply(s.f + s.fself - p * s.gradv, 1.0 / w.mass, out=s.acc)
     return vol, p

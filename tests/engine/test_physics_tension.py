@@ -31,11 +31,12 @@ pytestmark = pytest.mark.physics
 NOMINAL = 0.252
 
 
-def _params(negative_pressure: str) -> ModelParams:
+def _params(negative_pressure: str, **numerics) -> ModelParams:
+    numerics = {"negative_pressure": negative_pressure, "density_correction": "none",
+                "background_pressure_ratio": 0.0} | numerics
     return ModelParams.for_food(
         "apple", cell={"wall_thickness_m": 3e-6, "wall_shear_modulus_pa": 1.2e6},
-        wall={"imperfection": 0.0}, contact={"attraction_ratio": 0.2},
-        numerics={"negative_pressure": negative_pressure, "density_correction": "none"})
+        wall={"imperfection": 0.0}, contact={"attraction_ratio": 0.2}, numerics=numerics)
 
 
 def _smallest_pair_over_spacing(result, params) -> tuple[float, float]:
@@ -58,6 +59,14 @@ def _threads():
 @pytest.fixture(scope="module")
 def with_remedy():
     params = _params("artificial")
+    return params, run_state(params, NOMINAL)
+
+
+@pytest.fixture(scope="module")
+def with_ambient():
+    """The default numerics (Shepard, artificial pressure) with an ambient pressure of one buckling
+    pressure, 20 kPa (docs/model.md D13): the fluid's absolute pressure stays positive."""
+    params = _params("artificial", density_correction="shepard", background_pressure_ratio=1.0)
     return params, run_state(params, NOMINAL)
 
 
@@ -89,3 +98,25 @@ def test_without_the_remedy_the_fluid_pairs_up_and_loses_the_tension(with_remedy
     smallest, first_percentile = _smallest_pair_over_spacing(r, params)
     assert first_percentile < 0.3  # particles collapse onto each other (the tensile instability)
     assert abs(r.metrics["turgor_pa"]) < 0.5 * abs(with_remedy[1].metrics["turgor_pa"])
+
+
+def test_with_an_ambient_pressure_the_fluid_holds_the_wall_law_and_stays_uniform(with_ambient):
+    """Measured: P̄ = −15.56 kPa on the wall law (0.06 %), interior rel. std 1.7 % (the §10.4 figure, missed
+    without it), sphericity 0.9992. The fluid fills the cell closer to the wall (the contact pushes), so
+    the same moisture compresses the wall more (λ 0.983 against 0.989) and the load is 0.78 p_c: still
+    unbuckled. The interior reads 1.4 kPa above the wall load (9 %), the offset between the interior and
+    the wall that every state has (+1 to +3 kPa, docs/model.md D13)."""
+    params, r = with_ambient
+    m = r.metrics
+    d, c = params.derived, params.cell
+    assert r.converged, r.stats
+    assert d.background_pressure == pytest.approx(d.buckling_pressure) and d.buckling_pressure > 19e3
+    lam = m["stretch_bond_mean"]
+    assert 0.975 < lam < 0.99
+    p = theory.wall_pressure(lam, c.wall_shear_modulus_pa, c.wall_thickness_m, d.rest_radius)
+    assert -0.9 * d.buckling_pressure < p < -5e3
+    assert m["sphericity"] > 0.999  # unbuckled
+    assert m["turgor_pa"] == pytest.approx(p, rel=0.02)
+    assert m["pressure_interior_std"] < 0.05  # §10.4
+    assert 0.0 < m["pressure_interior_pa"] - m["turgor_pa"] < 0.15 * abs(m["turgor_pa"])
+    assert _smallest_pair_over_spacing(r, params)[0] >= 0.5

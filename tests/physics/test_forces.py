@@ -163,7 +163,7 @@ def _forces(x, v, m, rho, n_fluid, start, nbr, h, kind, modulus=K_EOS, mu=0.0, c
     pr = np.zeros(n_fluid)
     inv = np.zeros(n_fluid)
     tensile = np.zeros(n_fluid)
-    pressure_terms(rho, n_fluid, RHO0, modulus, clamp, 0.0, tensile_eps, pr, inv, tensile)
+    pressure_terms(rho, n_fluid, RHO0, modulus, 0.0, clamp, 0.0, tensile_eps, pr, inv, tensile)
     n_wall = n - n_fluid
     no_exclusions = np.zeros(n_wall + 1, np.int64), np.zeros(0, np.int64)
     pair_forces(x, v, m, n_fluid, start, nbr, fpair, h, kind, mu, pr, inv, tensile, h / 1.3, (r0, rc, d_rep, d_att),
