@@ -12,7 +12,7 @@ import hashlib
 from dataclasses import dataclass
 
 from ..config import RunConfig, config_hash
-from ..engine.targets import start_mode, turgor_target
+from ..engine.targets import buckles, start_mode, turgor_target
 from .layout import state_folder_name
 
 
@@ -107,3 +107,11 @@ def select_indices(run_config: RunConfig, *, index: int | None = None,
         chosen = [i for i in chosen if i in picked]
     return chosen
 
+
+def slowest_first(run_config: RunConfig, indices: list[int]) -> list[int]:
+    """``indices`` with the states whose wall buckles (a compressed spherical estimate) in front, each
+    group in state order. A buckled state takes several times the steps of a spherical one (apple 0.1:
+    ~40 000 against 6 500–15 000), so a pool that takes the states in order would start the longest
+    one last and run it alone at the end."""
+    slow = [i for i in indices if buckles(run_config.params, run_config.states[i])]
+    return slow + [i for i in indices if i not in slow]

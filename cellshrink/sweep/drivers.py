@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ..config import RunConfig
 from .case import CaseOutcome, run_case, write_failure
-from .cases import StateCase, expand_states, state_digest
+from .cases import StateCase, expand_states, slowest_first, state_digest
 from .chain import dependencies, parallel_width
 from .display import ProgressDisplay, closing_line
 from .layout import RunFolder
@@ -283,7 +283,7 @@ class _Pool:
 
     def run(self, indices: list[int]) -> list[CaseOutcome]:
         self.waiting = dependencies(self.run_config, indices)
-        for index in indices:
+        for index in slowest_first(self.run_config, indices):
             if index not in self.waiting:
                 self.submit(index)
         while self.pending or self.waiting:

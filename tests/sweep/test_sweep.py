@@ -13,7 +13,7 @@ from cellshrink import engine
 from cellshrink.config import config_hash, resolve_data
 from cellshrink.io import results as rio
 from cellshrink.sweep import case as sweep_case
-from cellshrink.sweep.cases import expand_states, select_indices
+from cellshrink.sweep.cases import expand_states, select_indices, slowest_first
 from cellshrink.sweep.display import closing_line
 from cellshrink.sweep.merge import merge_results
 from cellshrink.sweep.output import prepare_output
@@ -30,6 +30,14 @@ TINY = {
 @pytest.fixture()
 def tiny():
     return resolve_data(TINY, "tiny.toml")
+
+
+def test_the_pool_takes_the_buckled_states_first():
+    """The states below the wall's rest size (apple: 0.1) take the most steps: a pool starts them first."""
+    sweep = resolve_data({**TINY, "sweep": {"states": [1.0, 0.5, 0.3, 0.1, 0.05]}}, "tiny.toml")
+    assert slowest_first(sweep, [0, 1, 2, 3, 4]) == [3, 4, 0, 1, 2]
+    assert slowest_first(sweep, [1, 4, 2]) == [4, 1, 2]
+    assert slowest_first(resolve_data(TINY, "tiny.toml"), [0, 1]) == [0, 1]
 
 
 def test_expand_states_names_and_targets(tiny):
