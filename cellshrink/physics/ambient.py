@@ -28,27 +28,14 @@ import math
 
 from numba import njit
 
-from .vec3 import triangle_terms
+from .wall import scatter_triangle_normals
 
 
 @njit(cache=True)
 def volume_gradient(x, n_fluid, triangles, grad_out):
     """Enclosed volume V of the closed wall mesh and ∂V/∂x_w = Σ_{t∋w} N_t/6 (module docstring) into
     ``grad_out`` (wall-local). Serial scatter over the triangles."""
-    grad_out[:] = 0.0
-    vol = 0.0
-    for t in range(triangles.shape[0]):
-        a = n_fluid + triangles[t, 0]
-        b = n_fluid + triangles[t, 1]
-        c = n_fluid + triangles[t, 2]
-        nrm, triple = triangle_terms((x[a, 0], x[a, 1], x[a, 2]), (x[b, 0], x[b, 1], x[b, 2]),
-                                     (x[c, 0], x[c, 1], x[c, 2]))
-        vol += triple / 6.0
-        for q in range(3):
-            w = triangles[t, q]
-            for k in range(3):
-                grad_out[w, k] += nrm[k] / 6.0
-    return vol
+    return scatter_triangle_normals(x, n_fluid, triangles, 6.0, grad_out)[0]
 
 
 @njit(cache=True)

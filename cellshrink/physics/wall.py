@@ -206,14 +206,14 @@ def implicit_dashpot(x, v, m, n_fluid, bonds, gamma, dt, work=None):
 
 
 @njit(cache=True)
-def mesh_measures(x, n_fluid, triangles, normals_out):
-    """Enclosed volume (divergence theorem), area, and area-weighted outward vertex normals
-    (unit, wall-local, written into ``normals_out``) of the current wall mesh. Returns (V, A)."""
-    n_wall = normals_out.shape[0]
-    for w in range(n_wall):
-        normals_out[w, 0] = 0.0
-        normals_out[w, 1] = 0.0
-        normals_out[w, 2] = 0.0
+def scatter_triangle_normals(x, n_fluid, triangles, divisor, out):
+    """out[w] = Σ_{t∋w} N_t / divisor (wall-local), N_t = (x_b − x_a) × (x_c − x_a) the outward
+    triangle normal of length twice its area; returns the enclosed volume Σ_t x_a·(x_b × x_c)/6
+    (divergence theorem) and the area Σ_t |N_t|/2 of the closed mesh."""
+    for w in range(out.shape[0]):
+        out[w, 0] = 0.0
+        out[w, 1] = 0.0
+        out[w, 2] = 0.0
     vol = 0.0
     area = 0.0
     for t in range(triangles.shape[0]):
@@ -227,8 +227,16 @@ def mesh_measures(x, n_fluid, triangles, normals_out):
         for q in range(3):
             w = triangles[t, q]
             for k in range(3):
-                normals_out[w, k] += nrm[k]
-    for w in range(n_wall):
+                out[w, k] += nrm[k] / divisor
+    return vol, area
+
+
+@njit(cache=True)
+def mesh_measures(x, n_fluid, triangles, normals_out):
+    """Enclosed volume (divergence theorem), area, and area-weighted outward vertex normals
+    (unit, wall-local, written into ``normals_out``) of the current wall mesh. Returns (V, A)."""
+    vol, area = scatter_triangle_normals(x, n_fluid, triangles, 1.0, normals_out)
+    for w in range(normals_out.shape[0]):
         s = math.sqrt(normals_out[w, 0] ** 2 + normals_out[w, 1] ** 2 + normals_out[w, 2] ** 2)
         if s > 0.0:
             normals_out[w, 0] /= s
