@@ -114,7 +114,7 @@ def rest_moisture(params) -> tuple[float, float]:
 def state_plans(run_config: RunConfig, dt: float | None = None) -> list[StatePlan]:
     """The sweep's states with their time scales, regime, contact r0 and (given the fresh Δt) a step
     estimate."""
-    from .engine.targets import estimate_stretch, spherical_estimate_radius, state_targets
+    from .engine.targets import spherical_estimate_radius, state_targets
     from .engine.timescales import transfer_time, window_length
     from .sweep.cases import expand_states
 
@@ -126,7 +126,7 @@ def state_plans(run_config: RunConfig, dt: float | None = None) -> list[StatePla
         window = window_length(p, targets)
         steps = min(p.steady.max_steps, int(estimated_sim_time(p.steady, window) / dt)) if dt else 0
         radius = spherical_estimate_radius(p, targets)
-        stretch = estimate_stretch(p, targets)
+        stretch = targets.stretch
         spacing = d.spacing * radius / d.radius
         # a buckled wall keeps its bonds at about their rest length: the longest bond never shrinks
         # with the cell below max(λ, 1) × the longest rest bond

@@ -8,6 +8,7 @@ from typing import List, Optional
 
 import typer
 
+from ..engine.targets import below_rest
 from .common import ConfigArg, SetOpt, app, error, load
 
 JsonOpt = typer.Option(False, "--json", help="Print JSON (one object) instead of text.")
@@ -95,7 +96,7 @@ def _print_plan(config: Path, run_config, plan) -> None:
              + (" " + ", ".join(f"{x:g}" for x in off) if off else " (there are none)"))
     p_a = p.derived.background_pressure
     if p_a > 0.0:
-        below = [s.nominal for s in plan.states if s.stretch_estimate < 1.0]
+        below = [s.nominal for s in plan.states if below_rest(s.stretch_estimate)]
         source = ("numerics.background_pressure_pa" if p.numerics.background_pressure_pa else
                   f"{p.numerics.background_pressure_ratio:g} x the wall's buckling pressure {p.derived.buckling_pressure:.4g} Pa")
         echo(f"  ambient pressure  {p_a:.4g} Pa ({source}) in the fluid and on the outside of the wall below its rest size "

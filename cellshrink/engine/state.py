@@ -19,7 +19,7 @@ from ..physics.bending import bending_workspace
 from ..physics.kernel import KERNEL_IDS
 from ..physics.transfer import fluid_mass
 from .layout import Layout
-from .targets import StateTargets
+from .targets import StateTargets, below_rest
 
 LIMITERS = ("acoustic", "viscous", "force", "spring", "contact", "dashpot")
 
@@ -56,7 +56,7 @@ def ambient_pressure(params: ModelParams, targets: StateTargets) -> float:
     (``Derived.background_pressure``) where the state's spherical estimate is below the wall's rest
     size (the wall law gives a negative turgor there and the fluid would be under tension), 0 above
     it, where the fluid is in compression anyway and every state runs as verified without it."""
-    return params.derived.background_pressure if targets.pressure_estimate < 0.0 else 0.0
+    return params.derived.background_pressure if below_rest(targets.stretch) else 0.0
 
 
 class CellState:

@@ -44,6 +44,7 @@ class StateTargets:
     contraction: float  # s(X)
     start: str
     pressure_estimate: float  # the turgor the wall law predicts at the spherical estimate (§7, §11.2)
+    stretch: float = math.nan  # λ = R/R_r of the spherical estimate against the wall's rest radius (§11)
 
     @property
     def pressure_scale(self) -> float:
@@ -72,6 +73,7 @@ def state_targets(params: ModelParams, nominal: float, start: str | None = None)
     c = params.cell
     rest = params.derived.rest_radius * t.contraction
     stretch = spherical_estimate_radius(params, t) / rest
+    t.stretch = stretch
     t.pressure_estimate = theory.wall_pressure(stretch, c.wall_shear_modulus_pa, c.wall_thickness_m, rest)
     if not start:
         t.start = _start_rule(params, nominal, stretch)
@@ -125,9 +127,10 @@ def start_pressure(params: ModelParams, targets: StateTargets) -> float:
     return max(targets.pressure_estimate, 0.0)
 
 
-def estimate_stretch(params: ModelParams, targets: StateTargets) -> float:
-    """λ = R/R_r of the state's spherical estimate against the wall's rest radius (§11)."""
-    return spherical_estimate_radius(params, targets) / (params.derived.rest_radius * targets.contraction)
+def below_rest(stretch: float) -> bool:
+    """A spherical estimate below the wall's rest size (λ < 1): the wall law's turgor there is
+    negative, the fluid would hold the wall in under tension (§11.3)."""
+    return stretch < 1.0
 
 
 def compressed(stretch: float) -> bool:
@@ -138,7 +141,7 @@ def compressed(stretch: float) -> bool:
 
 def buckles(params: ModelParams, nominal: float) -> bool:
     """The state's spherical estimate is a compressed sphere: its wall buckles (§11)."""
-    return compressed(estimate_stretch(params, state_targets(params, nominal, "estimate")))
+    return compressed(state_targets(params, nominal, "estimate").stretch)
 
 
 def _start_rule(p: ModelParams, nominal: float, stretch: float) -> str:

@@ -7,7 +7,8 @@ import math
 import pytest
 
 from cellshrink import theory
-from cellshrink.engine.targets import fresh_layout_mass, spherical_estimate_radius, state_targets
+from cellshrink.engine.targets import (below_rest, compressed, fresh_layout_mass, spherical_estimate_radius,
+                                       state_targets)
 from cellshrink.engine.timescales import moisture_time, transfer_time, window_length
 from cellshrink.engine import new_state
 from cellshrink.params import ModelParams
@@ -66,3 +67,20 @@ def test_start_rule_and_bad_states():
     assert state_targets(APPLE, 0.5, start="previous").start == "previous"  # the drying path
     with pytest.raises(ValueError, match="drying.start"):
         state_targets(APPLE, 0.5, start="later")
+
+
+@pytest.mark.parametrize("food", ["apple", "carrot", "grape"])
+def test_below_rest_is_where_the_wall_law_turgor_is_negative(food):
+    """One predicate says which states are below the wall's rest size (the ambient pressure of D13):
+    λ < 1 of the spherical estimate, the same states where the wall law's turgor is negative; the
+    compressed (buckling) ones are a subset, and the stretch is R/R_r of the estimate."""
+    p = ModelParams.for_food(food)
+    rest = p.derived.rest_radius
+    seen = set()
+    for x in [1.0, 0.5, 0.3, 0.25, 0.22, 0.2, 0.16, 0.15, 0.14, 0.13, 0.1, 0.05]:
+        t = state_targets(p, x)
+        assert t.stretch == pytest.approx(spherical_estimate_radius(p, t) / rest, rel=1e-14)
+        assert below_rest(t.stretch) == (t.pressure_estimate < 0.0)
+        assert not compressed(t.stretch) or below_rest(t.stretch)
+        seen.add(below_rest(t.stretch))
+    assert seen == {True, False}
