@@ -140,15 +140,18 @@ def pressure_terms(rho, n_fluid, rho0, modulus, background, clamp_pressure, pres
                    inv_rho, tensile):
     """Per-particle P_i/ρ_i² with P_i the gauge pressure of eq. F3 plus the ambient ``background``
     (eq. A1; 0 = gauge) and the clamp of the momentum equation (§4) when ``clamp_pressure``; 1/ρ_i;
-    and the artificial-pressure factor R_i of eq. F8 (0 unless ``tensile_eps`` > 0 and P_i < 0)."""
+    and the artificial-pressure factor R_i of eq. F8 (0 unless ``tensile_eps`` > 0 and the gauge
+    pressure is negative: the water in tension, whether or not an ambient shifts the momentum
+    equation's pressure above zero, docs/model.md D13)."""
     for i in prange(n_fluid):
-        p = eos_pressure(rho[i], rho0, modulus) + background
+        gauge = eos_pressure(rho[i], rho0, modulus)
+        p = gauge + background
         if clamp_pressure and p < pressure_floor:
             p = pressure_floor
         inv = 1.0 / rho[i]
         p_over_rho2[i] = p * inv * inv
         inv_rho[i] = inv
-        tensile[i] = tensile_factor(p, rho[i], tensile_eps)
+        tensile[i] = tensile_factor(gauge if background != 0.0 else p, rho[i], tensile_eps)
 
 
 @njit(cache=True, inline="always")

@@ -109,11 +109,12 @@ def test_without_the_remedy_the_fluid_pairs_up_and_loses_the_tension(with_remedy
 
 
 def test_with_an_ambient_pressure_the_fluid_holds_the_wall_law_and_stays_uniform(with_ambient):
-    """Measured: P̄ = −15.6 kPa on the wall law (0.06–0.3 %), interior rel. std 1.4–1.7 % (the §10.4 figure, missed
-    without it), sphericity 0.9992. The fluid fills the cell closer to the wall (the contact pushes), so
-    the same moisture compresses the wall more (λ 0.983 against 0.989) and the load is 0.78 p_c: still
-    unbuckled. The interior reads 1.4 kPa above the wall load (9 %), the offset between the interior and
-    the wall that every state has (+1 to +3 kPa, docs/model.md D13)."""
+    """Measured: P̄ = −15.59 kPa on the wall law (0.07 %), interior rel. std 3.2 % (the §10.4 figure, missed
+    without the ambient), sphericity 0.9993, the smallest fluid pair 0.75 Δ. The fluid fills the cell closer
+    to the wall (the contact pushes), so the same moisture compresses the wall more (λ 0.983 against
+    0.989) and the load is 0.77 p_c: still unbuckled. The artificial pressure (F8) acts on the gauge
+    pressure, so the layer pressed on the wall does not pair up (with F8 on the absolute pressure it
+    did not engage and 0.4 % of that layer came closer than 0.5 Δ, smallest 0.45 Δ; docs/model.md D13)."""
     params, r = with_ambient
     m = r.metrics
     d, c = params.derived, params.cell
@@ -126,9 +127,7 @@ def test_with_an_ambient_pressure_the_fluid_holds_the_wall_law_and_stays_uniform
     assert m["sphericity"] > 0.999  # unbuckled
     assert m["turgor_pa"] == pytest.approx(p, rel=0.02)
     assert m["pressure_interior_std"] < 0.05  # §10.4
-    assert 0.0 < m["pressure_interior_pa"] - m["turgor_pa"] < 0.15 * abs(m["turgor_pa"])
-    # no pairs in the bulk; the outer layer, pressed on the wall by the contact, has 0.4 % of its
-    # particles closer than 0.5 Δ to a neighbour along the wall (smallest 0.45 Δ, at 0.94 Δ from the wall)
+    assert m["pressure_interior_pa"] == pytest.approx(m["turgor_pa"], rel=0.05)
     d, dw = _pair_and_wall_distances(r, params)
-    assert d[dw > 1.5].min() >= 0.5
-    assert np.percentile(d, 1) >= 0.5 and d.min() >= 0.4
+    assert d.min() >= 0.5  # §11.3, the layer on the wall included
+    assert d[dw > 1.5].min() >= 0.7
