@@ -11,7 +11,10 @@ re-normalised density hides a cavity's missing neighbours, and this fluid opens 
 about −1.4 kPa instead of pulling the wall in (measured; docs/model.md §11). Checks: the wall
 load on the wall law at the mean bond stretch within 2 % of |P|, the interior pressure within
 5 % of the wall load, and no particle pairs (smallest pair distance ≥ 0.5 Δ). The same cell
-without the artificial pressure (eq. F8) pairs its particles up and loses the tension.
+without the artificial pressure (eq. F8) pairs its particles up and loses the tension. With the
+ambient pressure (eq. A1) and Shepard, the same moisture puts the wall at λ ≈ 0.983 (0.77 p_c);
+at the specified λ ≈ 0.99 with the ambient (moisture 0.263, not run here: 40 000 steps) the wall
+law holds but the spread (6.5 %) and the pair figure (0.46 Δ) miss (docs/model.md D13).
 """
 
 from __future__ import annotations
