@@ -142,7 +142,8 @@ def pressure_terms(rho, n_fluid, rho0, modulus, background, clamp_pressure, pres
     (eq. A1; 0 = gauge) and the clamp of the momentum equation (§4) when ``clamp_pressure``; 1/ρ_i;
     and the artificial-pressure factor R_i of eq. F8 (0 unless ``tensile_eps`` > 0 and the gauge
     pressure is negative: the water in tension, whether or not an ambient shifts the momentum
-    equation's pressure above zero, docs/model.md D13)."""
+    equation's pressure above zero, docs/model.md D13; the engine passes ``tensile_eps`` = 0 with
+    the clamp, so the clamped pressure never enters R_i)."""
     for i in prange(n_fluid):
         gauge = eos_pressure(rho[i], rho0, modulus)
         p = gauge + background
@@ -151,7 +152,7 @@ def pressure_terms(rho, n_fluid, rho0, modulus, background, clamp_pressure, pres
         inv = 1.0 / rho[i]
         p_over_rho2[i] = p * inv * inv
         inv_rho[i] = inv
-        tensile[i] = tensile_factor(gauge if background != 0.0 else p, rho[i], tensile_eps)
+        tensile[i] = tensile_factor(gauge, rho[i], tensile_eps)
 
 
 @njit(cache=True, inline="always")
