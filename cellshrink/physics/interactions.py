@@ -21,7 +21,7 @@ from numba import njit, prange
 from .coupling import contact_force, contact_stiffness
 from .fluid import (continuity_rate, density_diffusion, eos_pressure, pressure_coefficient, tensile_coefficient,
                     tensile_factor, viscous_coefficient)
-from .kernel import WENDLAND_C2, kernel_f_factor, kernel_f_q, kernel_w
+from .kernel import WENDLAND_C2, kernel_f_factor, kernel_f_q, kernel_w, kernel_w_factor, kernel_w_q
 from .vec3 import dot, sub
 from .self_contact import is_excluded, self_contact_force, self_contact_stiffness
 
@@ -32,10 +32,10 @@ FAST = {"contract"}
 
 @njit(cache=True, inline="always", fastmath=FAST)
 def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kind, diffusion, corrected, drho,
-                   fpair):
-    """dρ_i/dt of fluid particle i into drho[i]; F of its fluid list entries into fpair (see
-    :func:`continuity_rates`). List slots and neighbour indices are used as unsigned integers: they
-    are never negative, and numba then emits no negative-index wrap-around in the loop."""
+                   fpair, qpair):
+    """dρ_i/dt of fluid particle i into drho[i]; F and q = r/h of its fluid list entries into fpair
+    and qpair (see :func:`continuity_rates`). List slots and neighbour indices are used as unsigned
+    integers: they are never negative, and numba then emits no negative-index wrap-around in the loop."""
     dr = 0.0
     dd = 0.0
     rho_i = rho[i]
@@ -52,8 +52,10 @@ def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kin
         d = sub(xi, (x[j, 0], x[j, 1], x[j, 2]))
         dx, dy, dz = d
         # F = 0 beyond the support 2h: such entries (list skin) add exact zeros below
-        f = kernel_f_q(math.sqrt(dot(d, d)) * inv_h, factor, kind)
+        q = math.sqrt(dot(d, d)) * inv_h
+        f = kernel_f_q(q, factor, kind)
         fpair[s] = f
+        qpair[s] = q
         u = sub(vi, (v[j, 0], v[j, 1], v[j, 2]))
         ux, uy, uz = u
         if corrected:
@@ -106,7 +108,7 @@ def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kin
 
 
 @njit(cache=True, parallel=True, fastmath=FAST)
-def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corrected, drho, fpair):
+def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corrected, drho, fpair, qpair):
     """dρ_i/dt of every fluid particle (eq. F2, plus the δ-SPH term F7 when ``diffusion`` > 0).
 
     ``corrected``: dρ_i/dt = −ρ_i tr(G_i B_i⁻¹) with G_i = Σ_j V_j (v_j − v_i) ⊗ ∇_i W_ij and
@@ -115,8 +117,10 @@ def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corr
     (a particle with too few neighbours) the standard form is used instead. Otherwise the
     standard form Σ_j m_j (v_i − v_j)·∇_i W_ij.
 
-    Also stores the kernel gradient factor F_ij of every fluid–fluid list entry in ``fpair``
-    (0 beyond the support), which :func:`pair_forces` reuses at the same positions.
+    Also stores the kernel gradient factor F_ij (0 beyond the support) and q_ij = r_ij/h of every
+    fluid–fluid list entry in ``fpair`` and ``qpair``, which :func:`pair_forces` reuses at the same
+    positions: q gives the W_ij of the artificial pressure without a second square root (wall
+    entries of the list are left as they are; the force pass does not read them).
 
     The default case (Wendland C2, corrected, no δ-SPH term) runs a loop compiled with those
     choices as constants; every case sums in the same order, so the results are the same.
@@ -128,11 +132,12 @@ def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corr
         vol[i] = m[i] / rho[i]
     if kind == WENDLAND_C2 and corrected and not diffusion > 0.0:
         for i in prange(n_fluid):
-            _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, 0, 0.0, True, drho, fpair)
+            _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, 0, 0.0, True, drho, fpair,
+                           qpair)
     else:
         for i in prange(n_fluid):
             _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kind, diffusion, corrected,
-                           drho, fpair)
+                           drho, fpair, qpair)
 
 
 @njit(cache=True, parallel=True)
@@ -177,8 +182,8 @@ def _store_particle(i, ax, ay, az, cx, cy, cz, ks, acc, fcontact, kcontact):
 
 
 @njit(cache=True, inline="always", fastmath=FAST)
-def _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, h, kind, mu, p_over_rho2, inv_rho, tensile, inv_w_dp,
-                     eps2, contact, tensile_on, acc, fcontact, kcontact):
+def _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, qpair, kind, mu, p_over_rho2, inv_rho, tensile,
+                     w_scale, eps2, contact, tensile_on, acc, fcontact, kcontact):
     """Fluid particle i: SPH pressure, artificial pressure and viscosity over its fluid neighbours,
     contact over its wall neighbours; stored in acc[i], fcontact[i], kcontact[i]. ``tensile_on``
     False: no particle has R > 0, so the artificial-pressure test is skipped (it would be false)."""
@@ -205,7 +210,7 @@ def _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, h, kind, mu, p_over
             if tensile_on:
                 r_ij = t_i + tensile[j]
                 if r_ij > 0.0:  # only where a negative pressure switched the artificial pressure on
-                    cp += tensile_coefficient(m[j], r_ij, kernel_w(math.sqrt(r2), h, kind) * inv_w_dp, f)
+                    cp += tensile_coefficient(m[j], r_ij, kernel_w_q(qpair[s], w_scale, kind), f)
             cv = viscous_coefficient(m[j], mu, ir_i, inv_rho[j], f, r2, eps2)
             ax += cp * dx + cv * vx
             ay += cp * dy + cv * vy
@@ -259,14 +264,15 @@ def _wall_forces_of(i, x, n_fluid, start, nbr, contact, wall_contact, excl_start
 
 
 @njit(cache=True, parallel=True, fastmath=FAST)
-def pair_forces(x, v, m, n_fluid, start, nbr, fpair, h, kind, mu, p_over_rho2, inv_rho, tensile, spacing, contact,
-                wall_contact, excl_start, excl_other, acc, fcontact, kcontact, fself):
+def pair_forces(x, v, m, n_fluid, start, nbr, fpair, qpair, h, kind, mu, p_over_rho2, inv_rho, tensile, spacing,
+                contact, wall_contact, excl_start, excl_other, acc, fcontact, kcontact, fself):
     """Evaluate the pair forces (eqs. F4, F5, F8, C1, SC1) at the positions of the last
     :func:`continuity_rates`.
 
-    ``tensile`` holds R_i of :func:`pressure_terms`; the artificial pressure uses W(Δ) at the
-    fluid ``spacing`` Δ. ``contact`` = (r0, r_c, D_rep, D_att) of eq. C1; ``wall_contact`` =
-    (d_c, k) of the wall self-contact SC1 (d_c = 0: off), acting between wall particles that the
+    ``fpair``, ``qpair``: F_ij and q_ij of the continuity pass. ``tensile`` holds R_i of
+    :func:`pressure_terms`; the artificial pressure uses W(Δ) at the fluid ``spacing`` Δ.
+    ``contact`` = (r0, r_c, D_rep, D_att) of eq. C1; ``wall_contact`` = (d_c, k) of the wall
+    self-contact SC1 (d_c = 0: off), acting between wall particles that the
     exclusion CSR (``excl_start``, ``excl_other``: the 1- and 2-rings) does not list.
 
     Outputs (overwritten):
@@ -277,7 +283,7 @@ def pair_forces(x, v, m, n_fluid, start, nbr, fpair, h, kind, mu, p_over_rho2, i
     """
     n = x.shape[0]
     eps2 = 0.01 * h * h
-    inv_w_dp = 1.0 / kernel_w(spacing, h, kind)
+    w_scale = kernel_w_factor(h, kind) / kernel_w(spacing, h, kind)  # W_ij/W(Δ) = kernel_w_q(q_ij, w_scale)
     # fluid and wall particles in two loops: each is split evenly over the threads (a wall particle
     # has a few contact pairs, a fluid one ~60 list entries)
     tensile_on = False
@@ -287,12 +293,12 @@ def pair_forces(x, v, m, n_fluid, start, nbr, fpair, h, kind, mu, p_over_rho2, i
             break
     if tensile_on:
         for i in prange(n_fluid):
-            _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, h, kind, mu, p_over_rho2, inv_rho, tensile,
-                             inv_w_dp, eps2, contact, True, acc, fcontact, kcontact)
+            _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, qpair, kind, mu, p_over_rho2, inv_rho,
+                             tensile, w_scale, eps2, contact, True, acc, fcontact, kcontact)
     else:  # no negative pressure anywhere (the usual case): the loop without the artificial pressure
         for i in prange(n_fluid):
-            _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, h, kind, mu, p_over_rho2, inv_rho, tensile,
-                             inv_w_dp, eps2, contact, False, acc, fcontact, kcontact)
+            _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, qpair, kind, mu, p_over_rho2, inv_rho,
+                             tensile, w_scale, eps2, contact, False, acc, fcontact, kcontact)
     for i in prange(n_fluid, n):
         _wall_forces_of(i, x, n_fluid, start, nbr, contact, wall_contact, excl_start, excl_other, acc, fcontact,
                         kcontact, fself)

@@ -33,6 +33,31 @@ def kernel_w(r: float, h: float, kind: int) -> float:
 
 
 @njit(cache=True, inline="always")
+def kernel_w_q(q: float, factor: float, kind: int) -> float:
+    """W at q = r/h given ``factor`` = W's prefactor (Wendland C2 21/(16π h³), cubic spline
+    1/(π h³)), possibly pre-divided by a reference value; 0 for q ≥ 2. Branch-free for Wendland C2
+    like :func:`kernel_f_q` (no division, no mispredicted branch inside the neighbour loops)."""
+    if kind == WENDLAND_C2:
+        t = max(1.0 - 0.5 * q, 0.0)
+        t2 = t * t
+        return factor * t2 * t2 * (2.0 * q + 1.0)
+    if q >= 2.0:
+        return 0.0
+    if q < 1.0:
+        return factor * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+    t = 2.0 - q
+    return factor * 0.25 * t * t * t
+
+
+@njit(cache=True, inline="always")
+def kernel_w_factor(h: float, kind: int) -> float:
+    """Prefactor of W for smoothing length h (see :func:`kernel_w_q`)."""
+    if kind == WENDLAND_C2:
+        return 21.0 / (16.0 * math.pi * h * h * h)
+    return 1.0 / (math.pi * h * h * h)
+
+
+@njit(cache=True, inline="always")
 def kernel_f_factor(h: float, kind: int) -> float:
     """Prefactor of F for smoothing length h: Wendland C2 −105/(16π h⁵), cubic spline 1/(π h⁵).
     Loops compute it once per call and pass it to :func:`kernel_f_q`."""

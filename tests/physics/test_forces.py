@@ -150,6 +150,11 @@ def _density(x, m, n_fluid, start, nbr, h, kind):
     return rho
 
 
+def _pair_buffers(nbr):
+    """The per-entry F_ij and q_ij arrays the continuity pass fills and the force pass reads."""
+    return np.zeros(nbr.shape[0]), np.zeros(nbr.shape[0])
+
+
 def _forces(x, v, m, rho, n_fluid, start, nbr, h, kind, modulus=K_EOS, mu=0.0, clamp=False,
             r0=R0, rc=RC, d_rep=D_REP, d_att=D_ATT, tensile_eps=0.0):
     n = x.shape[0]
@@ -158,16 +163,16 @@ def _forces(x, v, m, rho, n_fluid, start, nbr, h, kind, modulus=K_EOS, mu=0.0, c
     kc = np.zeros(n)
     # the engine's sequence: kernel factors from the continuity pass, per-particle pressure terms,
     # then the force pass
-    fpair = np.zeros(nbr.shape[0])
-    continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, 0.0, False, np.zeros(n), fpair)
+    fpair, qpair = _pair_buffers(nbr)
+    continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, 0.0, False, np.zeros(n), fpair, qpair)
     pr = np.zeros(n_fluid)
     inv = np.zeros(n_fluid)
     tensile = np.zeros(n_fluid)
     pressure_terms(rho, n_fluid, RHO0, modulus, 0.0, clamp, 0.0, tensile_eps, pr, inv, tensile)
     n_wall = n - n_fluid
     no_exclusions = np.zeros(n_wall + 1, np.int64), np.zeros(0, np.int64)
-    pair_forces(x, v, m, n_fluid, start, nbr, fpair, h, kind, mu, pr, inv, tensile, h / 1.3, (r0, rc, d_rep, d_att),
-                (0.0, 0.0), *no_exclusions, acc, fc, kc, np.zeros((n_wall, 3)))
+    pair_forces(x, v, m, n_fluid, start, nbr, fpair, qpair, h, kind, mu, pr, inv, tensile, h / 1.3,
+                (r0, rc, d_rep, d_att), (0.0, 0.0), *no_exclusions, acc, fc, kc, np.zeros((n_wall, 3)))
     return acc, fc, kc
 
 
@@ -439,12 +444,12 @@ def test_continuity_rigid_motion(name, kind):
     rho = _density(x, m, n, start, nbr, h, kind)
     drho = np.zeros(n)
     v = np.tile([0.2, -0.1, 0.05], (n, 1))
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho, np.zeros(nbr.shape[0]))
+    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho, *_pair_buffers(nbr))
     assert np.all(drho == 0.0)
     # rigid rotation v = ω × (x − c): zero to round-off
     omega = np.array([3e3, -1e3, 2e3])
     v = np.cross(omega, x - x.mean(axis=0))
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho, np.zeros(nbr.shape[0]))
+    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho, *_pair_buffers(nbr))
     scale = np.abs(omega).max() * rho.max()
     assert np.all(np.abs(drho) <= 1e-11 * scale), np.abs(drho).max() / scale
 
@@ -459,7 +464,7 @@ def test_continuity_uniform_expansion(name, kind, jitter):
     c = x.mean(axis=0)
     v = eps * (x - c)
     drho = np.zeros(n)
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho, np.zeros(nbr.shape[0]))
+    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho, *_pair_buffers(nbr))
     interior = np.all(np.abs(x - c) <= 5 * DELTA - 2.0 * h, axis=1)
     assert interior.sum() >= 8
     ratio = drho[interior] / (-3.0 * eps * rho[:n][interior])
@@ -479,11 +484,11 @@ def test_corrected_continuity_exact_for_linear_fields_up_to_the_boundary(name, k
     grad = rng.normal(size=(3, 3)) * 300.0
     v = (x - x.mean(axis=0)) @ grad.T + np.array([0.1, 0.2, -0.3])
     drho = np.zeros(n)
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, True, drho, np.zeros(nbr.shape[0]))
+    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, True, drho, *_pair_buffers(nbr))
     expected = -rho[:n] * np.trace(grad)
     np.testing.assert_allclose(drho, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
     standard = np.zeros(n)
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, standard, np.zeros(nbr.shape[0]))
+    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, standard, *_pair_buffers(nbr))
     corner = np.argmax(np.linalg.norm(x - x.mean(axis=0), axis=1))
     assert abs(standard[corner] / expected[corner] - 1.0) > 0.15
 
@@ -499,13 +504,14 @@ def test_density_diffusion_conserves_volume_and_smooths(name, kind):
     rho[peak] = 1.05 * RHO0  # a density bump in the middle
     drho = np.zeros(n)
     coeff = 0.1 * h * math.sqrt(K_EOS / RHO0)
-    continuity_rates(x, np.zeros_like(x), m, rho, n, start, nbr, h, kind, coeff, False, drho, np.zeros(nbr.shape[0]))
+    continuity_rates(x, np.zeros_like(x), m, rho, n, start, nbr, h, kind, coeff, False, drho, *_pair_buffers(nbr))
     # Σ_i (m_i/ρ_i) dρ_i/dt = 0 (pairwise antisymmetric)
     vol_rate = np.sum(m / rho * drho)
     assert abs(vol_rate) <= 1e-12 * np.sum(m / rho * np.abs(drho))
     assert drho[peak] < 0.0  # the bump diffuses away
     # a uniform density gives no diffusion
-    continuity_rates(x, np.zeros_like(x), m, np.full(n, RHO0), n, start, nbr, h, kind, coeff, False, drho, np.zeros(nbr.shape[0]))
+    continuity_rates(x, np.zeros_like(x), m, np.full(n, RHO0), n, start, nbr, h, kind, coeff, False, drho,
+                     *_pair_buffers(nbr))
     assert np.all(drho == 0.0)
 
 

@@ -12,7 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from cellshrink.physics.kernel import CUBIC_SPLINE, KERNEL_IDS, WENDLAND_C2, kernel_f, kernel_w
+from cellshrink.physics.kernel import (CUBIC_SPLINE, KERNEL_IDS, WENDLAND_C2, kernel_f, kernel_w, kernel_w_factor,
+                                       kernel_w_q)
 
 KINDS = sorted(KERNEL_IDS.items())
 H_VALUES = (1.0, 1.7e-5, 3.3e-3)
@@ -113,3 +114,19 @@ def test_scaling_with_h(name, kind):
     for h in (1e-5, 0.37, 4.0):
         np.testing.assert_allclose(_w(q * h, h, kind) * h**3, w1, rtol=1e-12, atol=0)
         np.testing.assert_allclose(_f(q * h, h, kind) * h**5, f1, rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("name,kind", KINDS)
+@pytest.mark.parametrize("h", H_VALUES)
+def test_w_from_q_matches_w_from_r(name, kind, h):
+    """kernel_w_q(q, kernel_w_factor(h)) — the form the force pass evaluates from the stored
+    q = r/h — is W(r, h) to round-off, 0 from q = 2 on (list entries in the skin), and scales
+    linearly with the factor (the force pass pre-divides it by W(Δ))."""
+    q = np.concatenate([np.linspace(0.0, 2.5, 251), [0.999, 1.0, 1.001, 1.999, 2.0]])
+    factor = kernel_w_factor(h, kind)
+    wq = np.array([kernel_w_q(float(qi), factor, kind) for qi in q])
+    w = _w(q * h, h, kind)
+    inside = q < 2.0
+    assert np.allclose(wq[inside], w[inside], rtol=1e-13, atol=0.0), name
+    assert np.all(wq[~inside] == 0.0) and np.all(wq[inside & (q < 1.99)] > 0.0)
+    assert kernel_w_q(0.7, 3.0 * factor, kind) == pytest.approx(3.0 * kernel_w(0.7 * h, h, kind), rel=1e-14)
