@@ -6,9 +6,9 @@ import csv
 import json
 from pathlib import Path
 
-# fields that differ between identical runs: wall-clock timing and dates
+# fields that differ between identical runs: wall-clock timing, the threads a state was given, dates
 TIMING_COLUMNS = {"wall_time_s", "particle_steps_per_s"}
-TIMING_STATS = {"wall_time_s", "particle_steps_per_s", "pair_evaluations_per_s"}
+TIMING_STATS = {"wall_time_s", "particle_steps_per_s", "pair_evaluations_per_s", "threads"}
 DATE_KEYS = {"started", "finished"}
 # the hash of the full configuration changes whenever a config key is added (a new force law's
 # switch, off or without effect in the compared states); the numbers are what must not move

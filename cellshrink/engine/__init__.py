@@ -8,13 +8,14 @@ set-up), :mod:`.callbacks` (steady state, escape check, history, progress, dumps
 :mod:`.measure` (metrics) and :mod:`.loop` (:func:`run_state`).
 """
 
-from .callbacks import Callback, Checkpoint, Dump, Progress, Run, Stop, density_hooks
+from .callbacks import Callback, Checkpoint, Dump, Progress, Run, Stop, Threads, density_hooks
 from .integrator import new_state, restore_state, step
 from .layout import fluid_particle_count
 from .loop import StateResult, run_state
 from .state import CellState, SimulationError, Snapshot
 from .targets import StateTargets, start_mode, state_targets
 
-__all__ = ["Callback", "Checkpoint", "Dump", "Progress", "Run", "Stop", "density_hooks", "new_state", "restore_state", "step",
+__all__ = ["Callback", "Checkpoint", "Dump", "Progress", "Run", "Stop", "Threads", "density_hooks", "new_state",
+           "restore_state", "step",
            "fluid_particle_count", "StateResult", "run_state", "CellState", "SimulationError", "Snapshot",
            "StateTargets", "start_mode", "state_targets"]

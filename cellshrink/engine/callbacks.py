@@ -15,10 +15,12 @@ Hooks (all optional):
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable
 
+import numba
 import numpy as np
 
 from ..physics.containment import outside_indices
@@ -39,6 +41,18 @@ class Run:
     changes: dict[str, float] = field(default_factory=dict)  # last steady-state test (relative changes)
     status: str = "max_steps"
     checkpoint: Callable[[], dict] = dict  # all arrays a resume needs (state and callbacks)
+    threads: list[tuple[int, int]] = field(default_factory=list)  # (step, numba threads from then on)
+
+    def thread_mean(self, last_step: int) -> float:
+        """The numba thread count averaged over the steps of this run (a resource figure: the
+        results do not depend on it, §8)."""
+        if not self.threads:
+            return math.nan
+        marks = [*self.threads, (last_step, 0)]
+        steps = last_step - marks[0][0]
+        if steps <= 0:
+            return float(marks[0][1])
+        return sum(n * (nxt - at) for (at, n), (nxt, _) in zip(marks, marks[1:])) / steps
 
 
 class Callback:
@@ -288,6 +302,32 @@ class Stop(Callback):
 
     def after_step(self, run: Run) -> str | None:
         return "interrupted" if self.should_stop() else None
+
+
+class Threads(Callback):
+    """Sets the numba threads of the run to ``wanted()`` (capped at numba's pool) before the first
+    step and every ``every`` steps, and records each change in ``run.threads``. A pool gives a
+    running state the threads of workers that have nothing left to run (docs/model.md §12); the
+    results do not depend on the thread count (§8), only the speed."""
+
+    order = 65
+
+    def __init__(self, wanted: Callable[[], int], every: int = 100):
+        self.wanted = wanted
+        self.every = every
+
+    def before_loop(self, run: Run) -> None:
+        self._apply(run)
+
+    def after_step(self, run: Run) -> None:
+        if run.state.step_count % self.every == 0:
+            self._apply(run)
+
+    def _apply(self, run: Run) -> None:
+        n = max(1, min(int(self.wanted()), numba.config.NUMBA_NUM_THREADS))
+        if n != numba.get_num_threads():
+            numba.set_num_threads(n)
+            run.threads.append((run.state.step_count, n))
 
 
 class Checkpoint(Callback):

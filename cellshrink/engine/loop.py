@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Iterable
 
+import numba
 import numpy as np
 
 from ..params import ModelParams
@@ -74,6 +75,7 @@ def run_state(params: ModelParams, nominal: float, *, start: str | None = None, 
     budget = max_steps if max_steps is not None else params.steady.max_steps
     wall0 = time.perf_counter()
     steps0, pairs0 = s.step_count, s.pair_evaluations
+    run.threads.append((s.step_count, numba.get_num_threads()))
     for cb in chain:
         cb.before_loop(run)
     while s.step_count < budget:
@@ -106,6 +108,7 @@ def run_stats(s: CellState, run: Run, wall_time: float, steps: int, pairs: int) 
         "wall_time_s": wall_time,
         "particle_steps_per_s": n * steps / wall_time if wall_time > 0 else math.nan,
         "pair_evaluations_per_s": pairs / wall_time if wall_time > 0 else math.nan,
+        "threads": run.thread_mean(s.step_count),
         "mean_neighbours": float(s.nl_start[-1]) / n,
         "dt_s": s.dt,
         "dt_limiter": s.limiter,

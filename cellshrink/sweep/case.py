@@ -160,9 +160,10 @@ class _History:
 
 def _engine_callbacks(run_config: RunConfig, case: StateCase, folder: StateFolder, checkpoint_key: str, log: TextIO,
                       dumps: _Dumps, history: _History, report: Report,
-                      should_stop: Callable[[], bool] | None) -> list:
-    """Progress (log + display), dumps, checkpoints (with the history so far) and the stop request."""
-    from ..engine import Checkpoint, Dump, Progress, Stop
+                      should_stop: Callable[[], bool] | None, threads: Callable[[], int] | None) -> list:
+    """Progress (log + display), dumps, checkpoints (with the history so far), the stop request and
+    the thread count the driver grants."""
+    from ..engine import Checkpoint, Dump, Progress, Stop, Threads
 
     last_report = [0.0]
     tracker = ProgressTracker(case.index, case.label, run_config.params)
@@ -188,6 +189,8 @@ def _engine_callbacks(run_config: RunConfig, case: StateCase, folder: StateFolde
         out.append(Dump(dumps.on_snapshot, dumps.every))
     if should_stop is not None:
         out.append(Stop(should_stop))
+    if threads is not None:
+        out.append(Threads(threads))
     return out
 
 
@@ -268,8 +271,12 @@ def _announce(log: TextIO, report: Report, case: StateCase, digest: str, start: 
 
 
 def run_case(run_config: RunConfig, state_index: int, out_dir: Path, *, force: bool = False,
-             report: Report | None = None, should_stop: Callable[[], bool] | None = None) -> CaseOutcome:
+             report: Report | None = None, should_stop: Callable[[], bool] | None = None,
+             threads: Callable[[], int] | None = None) -> CaseOutcome:
     """Run state ``state_index`` of the sweep into ``out_dir/states/<NN>_x<X>/``.
+
+    ``threads``: asked every 100 steps for the numba threads the state may use (the pool grants a
+    state the threads of idle workers); None keeps the thread count as it is.
 
     Skips the state if its result.json holds (unless ``force``), resumes from a matching
     checkpoint, writes dumps, logs, history.csv, (drying path) final_particles.npz and, last,
@@ -312,7 +319,8 @@ def run_case(run_config: RunConfig, state_index: int, out_dir: Path, *, force: b
         dumps = _Dumps(folder, run_config.output.dump_every, resume)
         _announce(log, report, case, digest, start, resume, stale_ckpt)
         history = _History(folder, resume)
-        callbacks = _engine_callbacks(run_config, case, folder, ckpt_key, log, dumps, history, report, should_stop)
+        callbacks = _engine_callbacks(run_config, case, folder, ckpt_key, log, dumps, history, report, should_stop,
+                                      threads)
         started = now_iso()
         result, failure = _simulate(run_config, case, folder, digest, log, history, callbacks, resume, started,
                                     start.particles if start is not None else None)

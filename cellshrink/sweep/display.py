@@ -11,6 +11,7 @@ start and closing line of each state, and a progress line per running state ever
 from __future__ import annotations
 
 import datetime as _dt
+import math
 import os
 import sys
 import time
@@ -54,8 +55,17 @@ def closing_line(case: StateCase, status: str, stats: dict[str, Any] | None = No
     verdict = "converged" if status == "converged" else "NOT converged"
     return (f"{head} {verdict} in {s.get('steps', 0)} steps (sim {s.get('sim_time_s', 0.0):.1e} s), "
             f"dt {s.get('dt_s', 0.0):.2e} s [{s.get('dt_limiter', '?')}], "
-            f"{_rate(s.get('particle_steps_per_s', float('nan')))} particle-steps/s, "
-            f"{s.get('wall_time_s', 0.0):.1f} s wall")
+            f"{_rate(s.get('particle_steps_per_s', float('nan')))} particle-steps/s"
+            f"{_threads(s.get('threads'))}, {s.get('wall_time_s', 0.0):.1f} s wall")
+
+
+def _threads(mean: Any) -> str:
+    """' on 1 thread', ' on 1.37 threads' (a state granted more threads part-way), '' if unknown."""
+    if not isinstance(mean, (int, float)) or not math.isfinite(mean) or mean <= 0:
+        return ""
+    if float(mean).is_integer():
+        return f" on {int(mean)} thread{'s' if mean != 1 else ''}"
+    return f" on {mean:.2f} threads"
 
 
 def plain_interval(verbosity: int) -> float:

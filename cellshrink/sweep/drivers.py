@@ -93,12 +93,13 @@ def run_serial(run_config: RunConfig, indices: list[int], out_dir: Path, *, forc
 _WORKER_QUEUE = None
 _WORKER_EVENT = None
 _WORKER_PARENT = None
+_WORKER_THREADS = None  # shared int: the numba threads a running state may use now
 
 
-def _worker_init(messages, stop_event, threads: int) -> None:
-    global _WORKER_QUEUE, _WORKER_EVENT, _WORKER_PARENT
+def _worker_init(messages, stop_event, threads: int, granted) -> None:
+    global _WORKER_QUEUE, _WORKER_EVENT, _WORKER_PARENT, _WORKER_THREADS
     _install_stop_handlers()
-    _WORKER_QUEUE, _WORKER_EVENT, _WORKER_PARENT = messages, stop_event, os.getppid()
+    _WORKER_QUEUE, _WORKER_EVENT, _WORKER_PARENT, _WORKER_THREADS = messages, stop_event, os.getppid(), granted
     _set_threads(threads)
     messages.put(("hello", os.getpid(), ""))
 
@@ -119,7 +120,7 @@ def _worker_report(kind: str, index: int, text: str) -> None:
 def _worker_case(run_config: RunConfig, index: int, out_dir: Path, force: bool) -> CaseOutcome:
     _worker_report("running", index, str(os.getpid()))
     return run_case(run_config, index, out_dir, force=force, report=_worker_report,
-                    should_stop=_worker_should_stop)
+                    should_stop=_worker_should_stop, threads=lambda: _WORKER_THREADS.value)
 
 
 def _process_alive(pid: int) -> bool:
@@ -168,8 +169,11 @@ class _Pool:
         self.outcomes: dict[int, CaseOutcome] = {}
         # a drying path is a chain: more workers than states that can run at once would idle
         width = parallel_width(run_config, indices)
-        self.pool = ctx.Pool(processes=max(1, min(jobs, len(indices), width)), initializer=_worker_init,
-                             initargs=(self.messages, self.stop_event, run_config.output.threads_per_worker))
+        self.size = max(1, min(jobs, len(indices), width))
+        self.threads_per_worker = run_config.output.threads_per_worker
+        self.granted = ctx.RawValue("i", self.threads_per_worker)
+        self.pool = ctx.Pool(processes=self.size, initializer=_worker_init,
+                             initargs=(self.messages, self.stop_event, self.threads_per_worker, self.granted))
         self.pending: dict = {}
         self.waiting: dict[int, int] = {}  # state index -> the state it starts from (drying path)
 
@@ -266,6 +270,17 @@ class _Pool:
                 self.record(index, "interrupted", "worker did not stop in time")
                 self.abandon(index)
 
+    def share_threads(self) -> None:
+        """Once no state waits for a worker, the running states share the threads of the idle
+        workers (the pool's jobs × threads per worker, split evenly): the last state of a sweep does
+        not run on one thread beside idle cores. Results do not depend on the thread count."""
+        running = sum(1 for i in self.pending if i in self.running_pid)
+        queued = len(self.pending) - running + len(self.waiting)
+        threads = self.threads_per_worker
+        if running and not queued and not self.stop_event.is_set():
+            threads = max(threads, self.size * self.threads_per_worker // running)
+        self.granted.value = threads
+
     def submit(self, index: int) -> None:
         self.pending[index] = self.pool.apply_async(_worker_case, (self.run_config, index, self.out_dir, self.force))
 
@@ -292,6 +307,7 @@ class _Pool:
             self.reap_dead()
             self.enforce_grace()
             self.release()
+            self.share_threads()
         self.drain(0.0)  # closing lines can arrive just after the results
         self.pool.close()  # idle workers exit on the close sentinel (never SIGKILL them: see abandon)
         self.pool.join()

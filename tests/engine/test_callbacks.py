@@ -151,3 +151,47 @@ def test_loop_orders_callbacks_and_stops_at_the_first_status():
     assert log == [(25, 1), (65, 1), (25, 2), (65, 2), (25, 3)]
     plain = engine.run_state(params, 1.0, max_steps=7)
     assert plain.status == "max_steps" and not plain.converged and plain.stats["steps"] == 7
+
+
+def test_threads_granted_part_way_change_speed_only():
+    """A state whose driver grants it a second thread after step 40 (the pool's idle-worker
+    threads) ends bit for bit where the one-thread run ends; the change is recorded and the
+    closing figures report the step-weighted mean (1 × 40 + 2 × 80)/120."""
+    import numba
+
+    from cellshrink.engine import Threads
+    from cellshrink.sweep.display import _threads
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba has a single thread")
+    params = ModelParams.for_food("apple", resolution={"wall_subdivisions": 2})
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        plain = engine.run_state(params, 1.0, max_steps=120)
+        asked: list[int] = []
+
+        def grant():
+            asked.append(numba.get_num_threads())
+            return 2 if len(asked) > 2 else 1  # before the loop, at step 20: 1; from step 40 on: 2
+
+        granted = engine.run_state(params, 1.0, max_steps=120, callbacks=[Threads(grant, every=20)])
+        assert numba.get_num_threads() == 2
+    finally:
+        numba.set_num_threads(before)
+    assert len(asked) == 1 + 120 // 20  # before the loop and every 20 steps
+    assert np.array_equal(plain.final.positions, granted.final.positions)
+    assert np.array_equal(plain.final.velocities, granted.final.velocities)
+    assert plain.metrics == granted.metrics
+    assert plain.stats["threads"] == 1.0
+    assert granted.stats["threads"] == pytest.approx((1 * 40 + 2 * 80) / 120, rel=1e-12)
+    assert _threads(plain.stats["threads"]) == " on 1 thread"
+    assert _threads(granted.stats["threads"]) == " on 1.67 threads" and _threads(None) == ""
+
+
+def test_run_thread_mean():
+    run = Run(SimpleNamespace(), W)
+    assert np.isnan(run.thread_mean(10))
+    run.threads[:] = [(100, 1), (150, 2), (170, 4)]
+    assert run.thread_mean(200) == pytest.approx((50 * 1 + 20 * 2 + 30 * 4) / 100, rel=1e-12)
+    assert run.thread_mean(100) == 1.0

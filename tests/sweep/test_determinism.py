@@ -14,7 +14,7 @@ from cellshrink.io.results import read_metrics_csv
 
 ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "configs" / "smoke.toml"
-TIMING = {"wall_time_s", "particle_steps_per_s"}
+TIMING = {"wall_time_s", "particle_steps_per_s", "threads"}  # resource figures, not results
 
 
 def run(out: Path, jobs: int) -> Path:

@@ -370,7 +370,7 @@ def test_checkpoint_restore_bitwise_through_npz(tmp_path):
     for name in ("positions", "velocities", "masses", "densities", "pressures"):
         assert np.array_equal(getattr(resumed.final, name), getattr(reference.final, name)), name
     assert resumed.final.time == reference.final.time and resumed.final.step == reference.final.step
-    timing = {"wall_time_s", "particle_steps_per_s", "pair_evaluations_per_s"}
+    timing = {"wall_time_s", "particle_steps_per_s", "pair_evaluations_per_s", "threads"}
     assert {k: v for k, v in resumed.stats.items() if k not in timing} == \
         {k: v for k, v in reference.stats.items() if k not in timing}
 

@@ -164,3 +164,30 @@ def test_merge_of_a_partial_sweep(tiny, tmp_path):
     report = merge_results(tmp_path)
     assert report.merged == [0, 1] and report.missing == [] and report.warnings == []
     assert json.loads((tmp_path / "metrics.json").read_text())["complete"] is True
+
+
+def test_pool_grants_idle_threads_only_when_nothing_waits():
+    """The pool's share: each worker's own threads while a state waits for a worker (queued,
+    submitted but not yet started, or a drying-path state waiting for its predecessor); then the
+    pool's jobs × threads split evenly over the running states; never more than that; back to the
+    workers' own after a stop."""
+    from types import SimpleNamespace
+
+    from cellshrink.sweep.drivers import _Pool
+
+    def share(size, per_worker, pending, running, waiting=(), stopped=False):
+        pool = SimpleNamespace(size=size, threads_per_worker=per_worker, pending=dict.fromkeys(pending),
+                               running_pid={i: 100 + i for i in running}, waiting=dict.fromkeys(waiting, 0),
+                               stop_event=SimpleNamespace(is_set=lambda: stopped), granted=SimpleNamespace(value=-1))
+        _Pool.share_threads(pool)
+        return pool.granted.value
+
+    assert share(2, 1, pending=[3, 4, 5], running=[3, 4]) == 1  # state 5 waits for a worker
+    assert share(2, 1, pending=[3, 4], running=[3]) == 1  # 4 submitted, its start not yet reported
+    assert share(2, 1, pending=[4], running=[3, 4]) == 2  # 3 has finished: 4 runs alone
+    assert share(2, 1, pending=[4], running=[4], waiting=[5]) == 1  # the drying path's next state
+    assert share(2, 1, pending=[3, 4], running=[3, 4]) == 1
+    assert share(4, 2, pending=[7, 8, 9], running=[7, 8, 9]) == 2  # 8 threads over 3: 2 each
+    assert share(4, 2, pending=[9], running=[9]) == 8
+    assert share(2, 1, pending=[4], running=[4], stopped=True) == 1
+    assert share(2, 1, pending=[], running=[]) == 1
