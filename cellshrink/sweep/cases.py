@@ -109,9 +109,12 @@ def select_indices(run_config: RunConfig, *, index: int | None = None,
 
 
 def slowest_first(run_config: RunConfig, indices: list[int]) -> list[int]:
-    """``indices`` with the states whose wall buckles (a compressed spherical estimate) in front, each
-    group in state order. A buckled state takes several times the steps of a spherical one (apple 0.1:
-    ~40 000 against 6 500–15 000), so a pool that takes the states in order would start the longest
-    one last and run it alone at the end."""
+    """``indices`` in the order a pool should start them: the states whose wall buckles (a
+    compressed spherical estimate) first, in state order, then the spherical ones from the driest
+    to the freshest. A buckled state takes several times the steps of a spherical one (apple 0.1:
+    ~46 000 against 6 500–15 000), and a drier sphere more than a fresher one (a smaller Δt over
+    the same windows: apple 0.2 14 656 steps, 0.5 8 200, 1.0 6 549), so the states left for the end
+    of a sweep are the shortest ones (longest-first scheduling)."""
     slow = [i for i in indices if buckles(run_config.params, run_config.states[i])]
-    return slow + [i for i in indices if i not in slow]
+    rest = sorted((i for i in indices if i not in slow), key=lambda i: run_config.states[i])
+    return slow + rest

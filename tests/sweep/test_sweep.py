@@ -32,12 +32,15 @@ def tiny():
     return resolve_data(TINY, "tiny.toml")
 
 
-def test_the_pool_takes_the_buckled_states_first():
-    """The states below the wall's rest size (apple: 0.1) take the most steps: a pool starts them first."""
+def test_the_pool_takes_the_buckled_states_first_then_the_driest():
+    """The states below the wall's rest size (apple: 0.1, 0.05) take the most steps: a pool starts them
+    first, in state order; then the spheres from the driest (smallest Δt) to the fresh one."""
     sweep = resolve_data({**TINY, "sweep": {"states": [1.0, 0.5, 0.3, 0.1, 0.05]}}, "tiny.toml")
-    assert slowest_first(sweep, [0, 1, 2, 3, 4]) == [3, 4, 0, 1, 2]
-    assert slowest_first(sweep, [1, 4, 2]) == [4, 1, 2]
-    assert slowest_first(resolve_data(TINY, "tiny.toml"), [0, 1]) == [0, 1]
+    assert slowest_first(sweep, [0, 1, 2, 3, 4]) == [3, 4, 2, 1, 0]
+    assert slowest_first(sweep, [1, 4, 2]) == [4, 2, 1]
+    assert slowest_first(resolve_data(TINY, "tiny.toml"), [0, 1]) == [1, 0]
+    unordered = resolve_data({**TINY, "sweep": {"states": [0.3, 1.0, 0.1, 0.6]}}, "tiny.toml")
+    assert slowest_first(unordered, [0, 1, 2, 3]) == [2, 0, 3, 1]
 
 
 def test_expand_states_names_and_targets(tiny):
