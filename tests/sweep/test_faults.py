@@ -28,6 +28,7 @@ from cellshrink.config import config_hash, resolve_config
 from cellshrink.engine.callbacks import Run, SteadyState
 from cellshrink.engine.timescales import window_length
 from cellshrink.io import results as rio
+from cellshrink.sweep.cases import slowest_first
 
 import vtk  # noqa: E402  (a hard requirement: the fault tests read every dump back)
 
@@ -145,15 +146,18 @@ def test_sigterm_checkpoints_then_resumes(long_config, reference, tmp_path):
     done_result = (out / "states" / FOLDERS[4] / "result.json").read_bytes()
 
     proc = start("run", long_config, "--out", out, "--jobs", "2")
-    sdirs = [out / "states" / f for f in FOLDERS[:2]]
-    wait_for(lambda: all(running(s) for s in sdirs), 60, "states 00 and 01 stepping", proc)
+    # the two states the pool starts first (driest first, 04 skipped); the other two wait
+    first_two = [i for i in slowest_first(resolve_config(long_config), list(range(len(FOLDERS)))) if i != 4][:2]
+    assert first_two == [3, 2]
+    sdirs = [out / "states" / FOLDERS[i] for i in first_two]
+    wait_for(lambda: all(running(s) for s in sdirs), 60, "the first two states stepping", proc)
     proc.send_signal(signal.SIGTERM)  # to the driver only: it must forward the stop to its workers
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 143, stdout + stderr
     assert "Traceback" not in stderr
     message = [line for line in stderr.splitlines() if "interrupted" in line]
     assert len(message) == 1, stderr
-    assert "SIGTERM" in message[0] and all(f in message[0] for f in FOLDERS[:4]), message  # 02, 03 not started
+    assert "SIGTERM" in message[0] and all(f in message[0] for f in FOLDERS[:4]), message  # 00, 01 not started
     assert FOLDERS[4] not in message[0]  # finished before: not left over
     assert "rerun" in message[0]
 
