@@ -19,17 +19,7 @@ KERNEL_IDS = {"wendland_c2": WENDLAND_C2, "cubic_spline": CUBIC_SPLINE}
 @njit(cache=True, inline="always")
 def kernel_w(r: float, h: float, kind: int) -> float:
     """W(r, h). Wendland C2: 21/(16π h³)(1 − q/2)⁴(2q + 1); cubic spline: 1/(π h³)·{…}; q = r/h < 2."""
-    q = r / h
-    if q >= 2.0:
-        return 0.0
-    if kind == WENDLAND_C2:
-        t = 1.0 - 0.5 * q
-        return 21.0 / (16.0 * math.pi * h * h * h) * t * t * t * t * (2.0 * q + 1.0)
-    sigma = 1.0 / (math.pi * h * h * h)
-    if q < 1.0:
-        return sigma * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
-    t = 2.0 - q
-    return sigma * 0.25 * t * t * t
+    return kernel_w_q(r / h, kernel_w_factor(h, kind), kind)
 
 
 @njit(cache=True, inline="always")
@@ -39,8 +29,7 @@ def kernel_w_q(q: float, factor: float, kind: int) -> float:
     like :func:`kernel_f_q` (no division, no mispredicted branch inside the neighbour loops)."""
     if kind == WENDLAND_C2:
         t = max(1.0 - 0.5 * q, 0.0)
-        t2 = t * t
-        return factor * t2 * t2 * (2.0 * q + 1.0)
+        return factor * t * t * t * t * (2.0 * q + 1.0)
     if q >= 2.0:
         return 0.0
     if q < 1.0:
