@@ -152,6 +152,8 @@ class SteadySpec:
     v_rms_tol_m_s: float = 0.05
     max_steps: int = 200_000
     min_windows: int = 2
+    # the test runs every window/tests_per_window of simulated time, on the two trailing windows (§8)
+    tests_per_window: int = 4
 
 
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
@@ -222,6 +224,7 @@ BOUNDS: dict[tuple[str, str], tuple[float | None, bool, float | None, bool]] = {
     ("steady", "v_rms_tol_m_s"): (0.0, True, None, False),
     ("steady", "max_steps"): (1, False, None, False),
     ("steady", "min_windows"): (2, False, None, False),
+    ("steady", "tests_per_window"): (1, False, 64, False),
     ("output", "dump_every"): (0, False, None, False),
     ("output", "checkpoint_every_s"): (0.0, False, None, False),
     ("output", "threads_per_worker"): (1, False, 1024, False),

@@ -235,9 +235,14 @@ class Dump(Callback):
 class SteadyState(Callback):
     """The steady-state test of §8 over windows of simulated time.
 
-    Accumulates time-weighted means of fluid mass, enclosed volume, turgor and v_rms per window;
-    when a window closes, compares the last two means against ``params.steady`` and returns
-    'converged' when every change is within its tolerance.
+    Accumulates time-weighted sums of fluid mass, enclosed volume, turgor and v_rms over parts of
+    length window/k (k = ``steady.tests_per_window``). Each time a part closes, the mean over the
+    trailing window (the last k parts) is recorded; once ``min_windows`` windows have passed, it is
+    compared with the mean over the window before it (k parts earlier), and the test returns
+    'converged' when every change is within its tolerance. k = 1 is the test at the ends of
+    back-to-back windows; a larger k applies the same criterion (two consecutive windows of length
+    ``window`` that agree) at a finer spacing in time, so a state stops within window/k of the
+    moment its windows first agree rather than within a whole window.
     """
 
     order = 40
@@ -248,28 +253,42 @@ class SteadyState(Callback):
         self.turgor_mode = s.targets.mode == "turgor"
         self.p_ref = s.targets.pressure_scale
         self.window = window
+        self.parts_per_window = int(self.steady.tests_per_window)
+        self.part = window / self.parts_per_window
         self.start = 0.0
-        self.sums = np.zeros(5)  # dt-weighted sums: mass, volume, turgor, v_rms; then total dt
-        self.means: list[np.ndarray] = []
+        self.sums = np.zeros(5)  # dt-weighted sums of the open part: mass, volume, turgor, v_rms; then total dt
+        self.parts: list[np.ndarray] = []  # sums of the closed parts (the last 2k are kept)
+        self.means: list[np.ndarray] = []  # trailing-window means, one per closed part from the k-th on
 
     def after_step(self, run: Run) -> str | None:
         s = run.state
         dt = s.last_dt
         self.sums += np.array([fluid_mass(s.m, s.n_fluid) * dt, s.volume * dt, s.turgor * dt, s.v_rms * dt, dt])
-        if s.t - self.start < self.window:
+        if s.t - self.start < self.part:
             return None
-        self.means.append(self.sums[:4] / self.sums[4])
+        k = self.parts_per_window
+        self.parts.append(self.sums.copy())
+        del self.parts[:-2 * k]
         self.sums[:] = 0.0
         self.start = s.t
-        converged, run.changes = self.test()
+        if len(self.parts) < k:
+            return None
+        window = self.parts[-k].copy()
+        for part in self.parts[len(self.parts) - k + 1:]:
+            window += part
+        self.means.append(window[:4] / window[4])
+        converged, changes = self.test()
+        if changes:
+            run.changes = changes
         return "converged" if converged else None
 
     def test(self) -> tuple[bool, dict[str, float]]:
-        """Compare the last two window means against the tolerances."""
+        """Compare the trailing window's means with those of the window before it."""
         st = self.steady
-        if len(self.means) < st.min_windows:
+        k = self.parts_per_window
+        if len(self.means) <= k or len(self.means) < k * (st.min_windows - 1) + 1:
             return False, {}
-        (m1, v1, p1, _), (m2, v2, p2, u2) = self.means[-2], self.means[-1]
+        (m1, v1, p1, _), (m2, v2, p2, u2) = self.means[-1 - k], self.means[-1]
         changes = {
             "mass": abs(m2 - m1) / m2,
             "volume": abs(v2 - v1) / v2,
@@ -284,11 +303,24 @@ class SteadyState(Callback):
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         return {"win_start": np.array(self.start), "win_sums": self.sums.copy(),
+                "win_parts": np.array(self.parts, dtype=float).reshape(-1, 5),
+                "win_k": np.array(self.parts_per_window),
                 "win_means": np.array(self.means, dtype=float).reshape(-1, 4)}
 
     def load(self, data: dict) -> None:
+        """Restore the test; a checkpoint written with another part length (or before parts were
+        stored) restarts the windows from the checkpoint's time: the resumed state then needs
+        ``min_windows`` more windows, but never compares windows of different lengths."""
+        same = "win_parts" in data and int(data["win_k"]) == self.parts_per_window
+        old = "win_parts" not in data and self.parts_per_window == 1  # back-to-back windows, stored before parts
+        if not (same or old):
+            self.start = float(data["t"]) if "t" in data else float(data["win_start"])
+            self.sums[:] = 0.0
+            self.parts, self.means = [], []
+            return
         self.start = float(data["win_start"])
         self.sums = np.array(data["win_sums"], dtype=float)
+        self.parts = [row.copy() for row in np.asarray(data.get("win_parts", np.zeros((0, 5))), dtype=float)]
         self.means = [row.copy() for row in np.asarray(data["win_means"], dtype=float)]
 
 

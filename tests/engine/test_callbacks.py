@@ -89,6 +89,61 @@ def test_steady_state_checkpoint_round_trip():
     other.load(steady.to_arrays())
     assert other.start == steady.start and np.array_equal(other.sums, steady.sums)
     assert [list(m) for m in other.means] == [list(m) for m in steady.means]
+    assert [list(p) for p in other.parts] == [list(p) for p in steady.parts] and len(steady.parts) == 6
+
+
+def _tested_every(k):
+    s = _fake_state()
+    s.params = PARAMS.replace(steady={"tests_per_window": k})
+    return s, SteadyState(s, window=W)
+
+
+@pytest.mark.parametrize("k,stop_step", [(1, 400), (4, 325)])
+def test_steady_state_tested_on_trailing_windows(k, stop_step):
+    # the volume settles 1.25 windows in: back-to-back windows (k = 1) first agree at 4 windows;
+    # tested every quarter window, the two trailing windows agree once the earlier one starts
+    # after the transient, at 3.25 windows
+    s, steady = _tested_every(k)
+    run = Run(s, W)
+    volume = lambda t: 1.01 if t < 1.25 * W else 1.0  # noqa: E731
+    status, step = None, 0
+    while status is None and step < 1000:
+        status = _advance(steady, s, run, 1e-7, 1, volume=volume)
+        step += 1
+    assert status == "converged" and step == stop_step
+    assert len(steady.parts) == 2 * k  # only the two trailing windows' parts are kept
+
+
+def test_steady_state_quarter_parts_give_the_window_means():
+    # the trailing-window mean is the time-weighted mean over its k parts, so a test every quarter
+    # window sees the same window means at the window ends as the test at k = 1
+    ramp = lambda t: 1.0 + 1e3 * t  # noqa: E731
+    s1, one = _tested_every(1)
+    s4, four = _tested_every(4)
+    for s, steady in ((s1, one), (s4, four)):
+        _advance(steady, s, Run(s, W), 1e-7, 300, volume=ramp)
+    assert len(one.means) == 3 and len(four.means) == 9
+    for i in range(3):
+        assert four.means[4 * i][1] == pytest.approx(one.means[i][1], rel=1e-12)
+
+
+def test_steady_state_resumes_checkpoints_of_other_part_lengths():
+    s, quarter = _tested_every(4)
+    _advance(quarter, s, Run(s, W), 1e-7, 150, volume=1.0)
+    data = {**quarter.to_arrays(), "t": np.array(s.t)}
+    # the same k: exactly where it was
+    s2, same = _tested_every(4)
+    same.load(data)
+    assert same.start == quarter.start and len(same.parts) == len(quarter.parts) == 6
+    # another k: the windows restart at the checkpoint's time (never a comparison of unequal windows)
+    s3, other = _tested_every(2)
+    other.load(data)
+    assert other.start == s.t and other.parts == [] and other.means == [] and not other.sums.any()
+    # a checkpoint of the back-to-back test stored before parts (no win_parts) resumes at k = 1
+    old = {"win_start": np.array(2 * W), "win_sums": np.ones(5), "win_means": np.ones((2, 4)), "t": np.array(s.t)}
+    s4, back = _tested_every(1)
+    back.load(old)
+    assert back.start == 2 * W and len(back.means) == 2 and np.array_equal(back.sums, np.ones(5))
 
 
 def test_escape_check_and_history_sampling():

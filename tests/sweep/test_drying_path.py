@@ -26,7 +26,9 @@ from cellshrink.sweep.cases import state_digests
 from clitools import SMOKE, cli, env_for, one_line
 from run_compare import differences
 
-CHAIN = ["--set", "drying.start=previous", "--set", "sweep.states=[1.0, 0.7, 0.5]"]
+# tested at the ends of back-to-back windows (steady.tests_per_window = 1): so both dried states
+# reach the step budget unconverged (tested every quarter window the 0.5 state converges, at 3 689 steps)
+CHAIN = ["--set", "drying.start=previous", "--set", "sweep.states=[1.0, 0.7, 0.5]", "--set", "steady.tests_per_window=1"]
 FOLDERS = ["00_x1.00", "01_x0.70", "02_x0.50"]
 
 

@@ -169,7 +169,8 @@ def test_slurm_submit_end_to_end(slurm_env, pool_metrics, tmp_path, request, slu
 
 
 # ----------------------------------------------------------------------------- the drying path
-CHAIN = ["--set", "drying.start=previous", "--set", "sweep.states=[1.0, 0.7, 0.5]"]
+# back-to-back windows, as in test_drying_path.py: both dried states stop at the step budget
+CHAIN = ["--set", "drying.start=previous", "--set", "sweep.states=[1.0, 0.7, 0.5]", "--set", "steady.tests_per_window=1"]
 CHAIN_FOLDERS = ["00_x1.00", "01_x0.70", "02_x0.50"]
 
 
