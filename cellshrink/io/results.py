@@ -42,6 +42,7 @@ METRIC_COLUMNS: tuple[tuple[str, str], ...] = (
     ("wall_time_s", "stats"),
     ("fluid_mass_kg", "metrics"),
     ("turgor_pa", "metrics"),
+    ("turgor_window_pa", "metrics"),
     ("turgor_target_pa", "metrics"),
     ("pressure_interior_pa", "metrics"),
     ("volume_m3", "metrics"),
