@@ -116,7 +116,8 @@ def test_history_csv(smoke_run):
         assert last["fluid_mass_kg"] == pytest.approx(result["metrics"]["fluid_mass_kg"], rel=1e-3)
         # the window mean: the samples of the last steady-state window average to it (they are every
         # 20 steps of a nearly constant Δt, the engine's mean is time weighted over every step; in
-        # this tiny cell the sampled mean's own scatter is 0.1 % of it, measured: 130–200 Pa)
+        # this tiny cell the sampled mean's own scatter is 0.1 % of it, measured: 130–200 Pa, and the
+        # samples fall on one phase of the 20-step Shepard cycle, 0.1 % in the fresh apple cell)
         window = result["stats"]["window_s"]
         recent = history[history["time_s"] > history["time_s"].iloc[-1] - window]
         assert result["metrics"]["turgor_window_pa"] == pytest.approx(recent["turgor_pa"].mean(), rel=5e-3)
