@@ -286,7 +286,7 @@ class SteadyState(Callback):
         """Compare the trailing window's means with those of the window before it."""
         st = self.steady
         k = self.parts_per_window
-        if len(self.means) <= k or len(self.means) < k * (st.min_windows - 1) + 1:
+        if len(self.means) < k * (max(st.min_windows, 2) - 1) + 1:  # the first mean closes window 1
             return False, {}
         (m1, v1, p1, _), (m2, v2, p2, u2) = self.means[-1 - k], self.means[-1]
         changes = {
@@ -300,6 +300,10 @@ class SteadyState(Callback):
               and changes["pressure"] < st.tol_pressure and changes["target"] < st.tol_target
               and changes["v_rms"] < st.v_rms_tol_m_s)
         return ok, changes
+
+    def window_turgor(self) -> float:
+        """The turgor averaged (time-weighted) over the last whole window; NaN before one."""
+        return float(self.means[-1][2]) if self.means else math.nan
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         return {"win_start": np.array(self.start), "win_sums": self.sums.copy(),

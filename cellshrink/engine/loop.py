@@ -89,8 +89,7 @@ def run_state(params: ModelParams, nominal: float, *, start: str | None = None, 
     check_contained(s)
     wall_time = time.perf_counter() - wall0
     metrics = measure(s)
-    steady = next(cb for cb in own if isinstance(cb, SteadyState))
-    metrics["turgor_window_pa"] = float(steady.means[-1][2]) if steady.means else math.nan
+    metrics["turgor_window_pa"] = next(cb for cb in own if isinstance(cb, SteadyState)).window_turgor()
     stats = run_stats(s, run, wall_time, s.step_count - steps0, s.pair_evaluations - pairs0)
     final = s.snapshot()
     for cb in chain:
