@@ -378,8 +378,16 @@ def resolved_toml(run_config: RunConfig) -> str:
     return head + tomli_w.dumps(run_config.to_toml_dict())
 
 
+# How a state's particles are numbered (engine/layout, docs/model.md D16). Checkpoints, final particles
+# and a drying-path state's start hold particles in this numbering, so it is part of a state's identity:
+# a result, checkpoint or start written in another numbering does not hold.
+PARTICLE_NUMBERING = "fluid-morton/wall-morton"
+
+
 def config_hash(run_config: RunConfig, nominal: float) -> str:
-    """sha256 of the canonical physics parameters plus the state's nominal X/X0."""
-    canonical = json.dumps({"params": run_config.params.to_dict(), "nominal": float(nominal)},
+    """sha256 of the canonical physics parameters plus the state's nominal X/X0 and the particle
+    numbering (:data:`PARTICLE_NUMBERING`)."""
+    canonical = json.dumps({"params": run_config.params.to_dict(), "nominal": float(nominal),
+                            "numbering": PARTICLE_NUMBERING},
                            sort_keys=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(canonical.encode("utf-8")).hexdigest()

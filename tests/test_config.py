@@ -143,6 +143,15 @@ def test_config_hash_depends_on_physics_and_nominal_only(tmp_path):
     assert config_hash(base, 1.0) == config_hash(resolve_config(path, ["output.dump_every=5"]), 1.0)
 
 
+def test_config_hash_covers_the_particle_numbering(tmp_path, monkeypatch):
+    import cellshrink.config as config
+
+    base = resolve_config(write(tmp_path, BASE))
+    before = config_hash(base, 1.0)
+    monkeypatch.setattr(config, "PARTICLE_NUMBERING", "fluid-morton/wall-icosphere")
+    assert config_hash(base, 1.0) != before  # particles saved in another numbering do not hold
+
+
 @pytest.mark.parametrize("food", ["apple", "carrot", "grape", "smoke"])
 def test_shipped_configs_resolve(food):
     rc = resolve_config(CONFIGS / f"{food}.toml")

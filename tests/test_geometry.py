@@ -93,6 +93,40 @@ def test_icosphere_accepts_numpy_int():
 
 
 # ------------------------------------------------------------------ edges
+def test_renumber_vertices_keeps_the_mesh():
+    from cellshrink.geometry import renumber_vertices
+
+    v, f = icosphere(2)
+    order = np.random.default_rng(3).permutation(v.shape[0])
+    v2, f2 = renumber_vertices(v, f, order)
+    np.testing.assert_array_equal(v2, v[order])
+    np.testing.assert_array_equal(v2[f2], v[f])  # every triangle the same corners, same orientation
+    with pytest.raises(ValueError, match="permutation"):
+        renumber_vertices(v, f, np.zeros(v.shape[0], np.int64))
+
+
+def test_wall_numbering_follows_the_curve():
+    from cellshrink.engine.layout import wall_numbering
+
+    v, f = icosphere(4)
+    unit, tris, ico = wall_numbering(4)
+    np.testing.assert_array_equal(unit, v[ico])
+    np.testing.assert_array_equal(unit[tris], v[f])
+    # the curve takes the lower hemisphere (z ≤ 0, the equator's 64 particles included) first, and
+    # the first quarter lies in one quadrant of it
+    n = unit.shape[0]
+    lower = np.count_nonzero(v[:, 2] <= 0.0)
+    assert n // 2 < lower < 0.54 * n
+    assert np.all(unit[:lower, 2] <= 0.0) and np.all(unit[lower:, 2] > 0.0)
+    assert np.all(unit[: n // 4, 1] <= 0.0)
+    # consecutive particles are neighbours on the sphere: the mean step is 1.58 mean bonds (4.15
+    # in the icosphere's own numbering, whose subdivision levels are spread over the whole sphere)
+    e = mesh_edges(f)
+    bond = np.linalg.norm(v[e[:, 0]] - v[e[:, 1]], axis=1).mean()
+    assert np.linalg.norm(np.diff(unit, axis=0), axis=1).mean() < 1.7 * bond
+    assert np.linalg.norm(np.diff(v, axis=0), axis=1).mean() > 4.0 * bond
+
+
 def test_mesh_edges_sorted_unique():
     e = mesh_edges(np.array([[0, 1, 2], [2, 1, 3]]))
     assert np.array_equal(e, [[0, 1], [0, 2], [1, 2], [1, 3], [2, 3]])

@@ -100,10 +100,10 @@ def step(s: CellState, before_forces: Iterable[Hook] = ()) -> None:
     half = 0.5 * dt
     implicit = p.wall.dashpot == "implicit" and s.wall_damping > 0.0
     work = dashpot_work(s) if implicit else None
-    kick(s.v, s.acc, half)
+    kick(s.v, s.acc, half, nf)
     if implicit:
         implicit_dashpot(s.x, s.v, s.m, nf, s.bonds, s.wall_damping, half, work)
-    drift(s.x, s.v, dt)
+    drift(s.x, s.v, dt, nf)
     s.t += dt
     s.last_dt = dt
     s.step_count += 1
@@ -116,7 +116,7 @@ def step(s: CellState, before_forces: Iterable[Hook] = ()) -> None:
     for hook in before_forces:
         hook(s)
     rhs.evaluate(s)
-    kick(s.v, s.acc, half)
+    kick(s.v, s.acc, half, nf)
     if implicit:
         implicit_dashpot(s.x, s.v, s.m, nf, s.bonds, s.wall_damping, half, work)
     set_dt(s)

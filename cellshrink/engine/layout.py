@@ -1,7 +1,8 @@
 """Laying a state out (docs/model.md §3): the wall mesh with its rest geometry, and the fluid lattice.
 
-The particle arrays are global: fluid particles first (reordered along a Morton curve), then
-the wall particles; wall particle w is global particle ``n_fluid + w``.
+The particle arrays are global: fluid particles first, then the wall particles; wall particle w is
+global particle ``n_fluid + w``. Both are numbered along a Morton curve (D16), so that particles close
+in space are close in memory and a contiguous range of wall particles is a compact patch of the wall.
 """
 
 from __future__ import annotations
@@ -11,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import theory
-from ..geometry import (bond_incidence, bond_rest_areas, fluid_shell_count, fluid_shell_lattice, hinge_incidence, icosphere, mesh_edges,
-                        mesh_hinges, spatial_order)
+from ..geometry import (bond_incidence, bond_rest_areas, fluid_shell_count, fluid_shell_lattice, hinge_incidence,
+                        icosphere, mesh_edges, mesh_hinges, renumber_vertices, spatial_order)
 from ..params import NEAR_REST, ModelParams
 from ..physics.bending import hinge_rest_state
 from ..physics.self_contact import self_contact_strength, wall_exclusion_csr
@@ -38,6 +39,23 @@ class WallMesh:
     excl_start: np.ndarray  # CSR of the wall particles without self-contact (bonded, D12; §11.5)
     excl_other: np.ndarray
     self_contact: tuple[float, float]  # (d_c, k) of eq. SC1; (0, 0) when off
+    icosphere_index: np.ndarray  # (V,) the icosphere's own number of each wall particle (D16)
+
+
+# Morton cell of the wall numbering, in units of the unit sphere's diameter: finer than the bond of the
+# finest wall, and a power of two, so that the curve's halves and quarters split at the sphere's planes
+# of symmetry (D16)
+WALL_CURVE_CELL = 1.0 / 1024.0
+
+
+def wall_numbering(subdivisions: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The wall's unit-sphere vertices and outward triangles numbered along a Morton curve (D16), and
+    the icosphere's own number of each vertex: ``(unit (V,3), triangles (F,3), icosphere_index (V,))``."""
+    unit, tris = icosphere(subdivisions)
+    # the cell a hair above 2/1024, so that the points at +1 still fall in the 1024th cell
+    order = spatial_order(unit, 2.0 * WALL_CURVE_CELL * (1.0 + 1e-9))
+    unit, tris = renumber_vertices(unit, tris, order)
+    return unit, tris, order
 
 
 @dataclass
@@ -56,7 +74,7 @@ class Layout:
 def wall_mesh(params: ModelParams, contraction: float) -> tuple[WallMesh, np.ndarray]:
     """The wall mesh and its unit-sphere vertices. Rest geometry: the laid-out sphere shrunk by
     λ_fresh, then by the contraction s(X) (§3, §5)."""
-    unit, tris = icosphere(params.resolution.wall_subdivisions)
+    unit, tris, icosphere_index = wall_numbering(params.resolution.wall_subdivisions)
     edges = mesh_edges(tris)
     verts_rest = unit * (params.derived.rest_radius * contraction)
     l0 = np.linalg.norm(verts_rest[edges[:, 1]] - verts_rest[edges[:, 0]], axis=1)
@@ -67,7 +85,7 @@ def wall_mesh(params: ModelParams, contraction: float) -> tuple[WallMesh, np.nda
     mesh = WallMesh(tris.astype(np.int64), edges.astype(np.int64), inc_start, inc_bond, inc_other, l0, area0,
                     hinges, theta0, k_hinge, *hinge_incidence(unit.shape[0], hinges),
                     *wall_exclusion_csr(unit.shape[0], edges, params.wall.self_contact_exclusion),
-                    self_contact_law(params, l0, area0, unit.shape[0]))
+                    self_contact_law(params, l0, area0, unit.shape[0]), icosphere_index)
     return mesh, unit
 
 
@@ -148,12 +166,14 @@ def wall_radii(params: ModelParams, mesh: WallMesh, radius: float, contraction: 
     """Radius of each wall particle of a wall laid out as a sphere of ``radius``: all equal, unless
     the sphere is smaller than the wall's rest size, where a seeded random radial imperfection
     (``wall.imperfection`` × mean rest bond, rms) makes the compressed sphere buckle from a known
-    shape (§11.7)."""
+    shape (§11.7). The numbers are drawn in the icosphere's own vertex order, so the imperfection at a
+    point of the sphere does not depend on the wall numbering (D16)."""
     n_w = mesh.inc_start.shape[0] - 1
     radii = np.full(n_w, radius)
     if radius < params.derived.rest_radius * contraction and params.wall.imperfection > 0.0:
         rng = np.random.default_rng([params.numerics.seed, 1])  # a stream apart from the fluid lattice's
-        radii += params.wall.imperfection * float(mesh.l0.mean()) * rng.standard_normal(n_w)
+        noise = rng.standard_normal(n_w)[mesh.icosphere_index]
+        radii += params.wall.imperfection * float(mesh.l0.mean()) * noise
     return radii
 
 

@@ -5,7 +5,7 @@ the caller); bonds are the mesh edges.  The fluid fills a ball with points on
 concentric spherical shells.
 
 Modules: ``mesh`` (icosphere, mesh edges, triangle and bond rest areas, bond
-incidence, bond length statistics, bending hinges and hinge incidence) and
+incidence, bond length statistics, bending hinges and hinge incidence, renumbering) and
 ``lattice`` (fluid shell lattice, Morton spatial order); every name is
 re-exported here (``MAX_SUBDIVISIONS`` too, outside ``__all__``).
 """
@@ -23,6 +23,7 @@ from .mesh import (
     icosphere_bond_length_stats,
     mesh_edges,
     mesh_hinges,
+    renumber_vertices,
     triangle_areas,
 )
 

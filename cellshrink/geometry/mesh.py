@@ -15,6 +15,7 @@ import numpy as np
 
 __all__ = [
     "icosphere",
+    "renumber_vertices",
     "mesh_edges",
     "triangle_areas",
     "bond_rest_areas",
@@ -106,6 +107,20 @@ def icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
         )
     v = v / np.linalg.norm(v, axis=1, keepdims=True)
     return np.ascontiguousarray(v, dtype=np.float64), np.ascontiguousarray(f, dtype=np.int64)
+
+
+def renumber_vertices(vertices, triangles, order) -> tuple[np.ndarray, np.ndarray]:
+    """The same mesh with vertex ``order[k]`` as vertex k: ``(vertices[order] (V,3),
+    triangles (F,3) in the new numbers)``, triangle rows and their orientation unchanged.
+    ``order`` must be a permutation of range(V)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    t = _as_triangles(triangles)
+    o = np.asarray(order, dtype=np.int64)
+    if o.shape != (v.shape[0],) or not np.array_equal(np.sort(o), np.arange(v.shape[0])):
+        raise ValueError("order must be a permutation of the vertex indices")
+    new_of_old = np.empty_like(o)
+    new_of_old[o] = np.arange(o.size, dtype=np.int64)
+    return np.ascontiguousarray(v[o]), np.ascontiguousarray(new_of_old[t])
 
 
 # --------------------------------------------------------------------------

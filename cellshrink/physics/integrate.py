@@ -4,16 +4,19 @@ from __future__ import annotations
 
 import math
 
+import numba
 from numba import njit, prange
 
 
-@njit(cache=True, parallel=True)
-def total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc):
-    """a_i = a_sph + f_contact/m for fluid; (f_bond + f_contact + f_self + f_ambient)/m for wall
-    (f_bond holds the bond, dashpot and bending forces, f_self the self-contact, f_ambient the
-    outside pressure of eq. A1)."""
-    n = m.shape[0]
-    for i in prange(n):
+@njit(cache=True, inline="always")
+def share(part, parts, n):
+    """(lo, hi) of the ``part``-th of ``parts`` contiguous, near-equal ranges of range(n)."""
+    return (part * n) // parts, ((part + 1) * n) // parts
+
+
+@njit(cache=True)
+def _total_acceleration_rows(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, lo, hi):
+    for i in range(lo, hi):
         inv = 1.0 / m[i]
         if i < n_fluid:
             for d in range(3):
@@ -25,21 +28,56 @@ def total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, ac
 
 
 @njit(cache=True, parallel=True)
-def kick(v, acc, dt):
-    """v ← v + dt·a."""
-    for i in prange(v.shape[0]):
-        v[i, 0] += dt * acc[i, 0]
-        v[i, 1] += dt * acc[i, 1]
-        v[i, 2] += dt * acc[i, 2]
+def _total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, parts):
+    """a_i = a_sph + f_contact/m for fluid; (f_bond + f_contact + f_self + f_ambient)/m for wall
+    (f_bond holds the bond, dashpot and bending forces, f_self the self-contact, f_ambient the
+    outside pressure of eq. A1). Each thread takes its share of the fluid and its share of the wall,
+    the particles its pair and wall loops take (D16); ``parts`` is the thread count."""
+    n_wall = m.shape[0] - n_fluid
+    for p in prange(parts):
+        lo, hi = share(p, parts, n_fluid)
+        _total_acceleration_rows(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, lo, hi)
+        lo, hi = share(p, parts, n_wall)
+        _total_acceleration_rows(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, n_fluid + lo,
+                                 n_fluid + hi)
+
+
+@njit(cache=True)
+def _add_scaled_rows(y, dydt, dt, lo, hi):
+    for i in range(lo, hi):
+        y[i, 0] += dt * dydt[i, 0]
+        y[i, 1] += dt * dydt[i, 1]
+        y[i, 2] += dt * dydt[i, 2]
 
 
 @njit(cache=True, parallel=True)
-def drift(x, v, dt):
-    """x ← x + dt·v for all particles."""
-    for i in prange(x.shape[0]):
-        x[i, 0] += dt * v[i, 0]
-        x[i, 1] += dt * v[i, 1]
-        x[i, 2] += dt * v[i, 2]
+def _add_scaled(y, dydt, dt, n_fluid, parts):
+    """y ← y + dt·dy/dt, each thread over its share of the fluid and its share of the wall (the
+    particles its pair and wall loops take, so that positions and velocities stay in the cache of
+    the core that uses them next; D16); ``parts`` is the thread count."""
+    n_wall = y.shape[0] - n_fluid
+    for p in prange(parts):
+        lo, hi = share(p, parts, n_fluid)
+        _add_scaled_rows(y, dydt, dt, lo, hi)
+        lo, hi = share(p, parts, n_wall)
+        _add_scaled_rows(y, dydt, dt, n_fluid + lo, n_fluid + hi)
+
+
+def total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc):
+    """a_i = a_sph + f_contact/m for fluid; (f_bond + f_contact + f_self + f_ambient)/m for wall
+    (f_bond holds the bond, dashpot and bending forces, f_self the self-contact, f_ambient the
+    outside pressure of eq. A1), written into ``acc``."""
+    _total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, numba.get_num_threads())
+
+
+def kick(v, acc, dt, n_fluid):
+    """v ← v + dt·a (``n_fluid``: where the wall particles start)."""
+    _add_scaled(v, acc, dt, n_fluid, numba.get_num_threads())
+
+
+def drift(x, v, dt, n_fluid):
+    """x ← x + dt·v for all particles (``n_fluid``: where the wall particles start)."""
+    _add_scaled(x, v, dt, n_fluid, numba.get_num_threads())
 
 
 @njit(cache=True, parallel=True)

@@ -73,97 +73,118 @@ def wall_bond_forces(x, v, n_fluid, bonds, l0, area, inc_start, inc_bond, inc_ot
         kt_max_out[w] = kmax
 
 
-# bonds per chunk of the dashpot's set-up pass (fixed, so the pass does not depend on the thread count)
-_DASHPOT_CHUNK = 256
+# blocks of the wall numbering whose inner bonds the dashpot sweeps side by side (a fixed number, so the
+# sweep order, and with it the result, does not depend on the thread count)
+DASHPOT_BLOCKS = 4
 
 
 @njit(cache=True)
-def _dashpot_schedule(n_wall, bonds):
-    """The bonds in the order of their level in the sweep: level(b) = 1 + the largest level of the
-    bonds before b (in bond order) that share a particle with b. Bonds of one level share no
-    particle, and a bond comes after every earlier bond it shares a particle with, so a sweep in
-    this order (stable within a level) applies to every particle the same updates in the same
-    order, on the same values, as the sweep in bond order: the result is identical. Returns the
-    bond indices (E,) int64 sorted by level."""
-    nb = bonds.shape[0]
+def _level_order(n_wall, bonds, members):
+    """``members`` (bond indices, ascending) in the order of their level in the sweep: level(b) = 1 +
+    the largest level of the members before b that share a particle with b. Members of one level
+    share no particle, and a bond comes after every earlier member it shares a particle with, so a
+    sweep in this order (stable within a level) applies to every particle the same updates in the
+    same order, on the same values, as the sweep over ``members`` in bond order: the result is
+    identical, and consecutive updates do not wait on each other."""
+    nb = members.shape[0]
     last = np.zeros(n_wall, np.int64)
     level = np.empty(nb, np.int64)
     depth = 0
-    for b in range(nb):
+    for q in range(nb):
+        b = members[q]
         j = bonds[b, 0]
         k = bonds[b, 1]
         lv = max(last[j], last[k]) + 1
-        level[b] = lv
+        level[q] = lv
         last[j] = lv
         last[k] = lv
         depth = max(depth, lv)
     count = np.zeros(depth + 2, np.int64)
-    for b in range(nb):
-        count[level[b] + 1] += 1
+    for q in range(nb):
+        count[level[q] + 1] += 1
     for lv in range(depth + 1):
         count[lv + 1] += count[lv]
     order = np.empty(nb, np.int64)
-    for b in range(nb):
-        lv = level[b]
-        order[count[lv]] = b
+    for q in range(nb):
+        lv = level[q]
+        order[count[lv]] = members[q]
         count[lv] += 1
     return order
 
 
-def dashpot_workspace(bonds, n_wall: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def dashpot_sweep_order(bonds, n_wall: int, blocks: int = DASHPOT_BLOCKS) -> tuple[np.ndarray, np.ndarray]:
+    """The order of the dashpot's forward sweep (eq. W3, D11, D16) and where its classes start.
+
+    The wall particles are cut into ``blocks`` equal ranges of their numbering (w·blocks // n_wall);
+    a bond whose two ends lie in block c is of class c, any other (between blocks) of class
+    ``blocks``. The sweep takes the classes in turn, each in bond order. Bonds of different blocks
+    share no particle, so the blocks can be swept side by side with the same result; the wall
+    numbering along a Morton curve (D16) keeps the bonds between blocks few. Within a class the bonds
+    are in :func:`_level_order`. Returns ``(order (E,) int64, class_start (blocks+2,) int64)``."""
+    b = np.ascontiguousarray(bonds, dtype=np.int64).reshape(-1, 2)
+    nw = max(int(n_wall), 1)
+    block = (np.arange(nw, dtype=np.int64) * int(blocks)) // nw
+    bj, bk = block[b[:, 0]], block[b[:, 1]]
+    cls = np.where(bj == bk, bj, int(blocks))
+    members = np.argsort(cls, kind="stable")
+    class_start = np.searchsorted(cls[members], np.arange(int(blocks) + 2)).astype(np.int64)
+    order = np.concatenate([_level_order(nw, b, members[class_start[c]:class_start[c + 1]])
+                            for c in range(int(blocks) + 1)]) if b.shape[0] else np.zeros(0, np.int64)
+    return order.astype(np.int64), class_start
+
+
+def dashpot_workspace(bonds, n_wall: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Workspace of :func:`implicit_dashpot` for a fixed bond array: the bonds in sweep order
-    (E,2) int64 (wall-local; see :func:`_dashpot_schedule`), their indices in ``bonds`` (E,), and the
-    per-bond scratch (E,8) float64. Build once per run."""
+    (E,2) int64 (wall-local; :func:`dashpot_sweep_order`), their indices in ``bonds`` (E,), the start
+    of each class in that order (blocks+2,), and the per-bond scratch (E,8) float64. Build once per
+    run."""
     b = np.ascontiguousarray(bonds, dtype=np.int64).reshape(-1, 2)
     nw = int(n_wall) if n_wall is not None else (int(b.max()) + 1 if b.size else 0)
-    order = _dashpot_schedule(nw, b)
-    return np.ascontiguousarray(b[order]), order, np.empty((b.shape[0], 8))
+    order, class_start = dashpot_sweep_order(b, nw)
+    return np.ascontiguousarray(b[order]), order, class_start, np.empty((b.shape[0], 8))
 
 
-@njit(cache=True, parallel=True)
-def _dashpot_setup(x, m, n_fluid, sweep, gamma, dt, geo):
-    """Per bond q of the sweep order, (j, k) = sweep[q]: unit vector ê = (x_k − x_j)/|x_k − x_j|
+@njit(cache=True)
+def _dashpot_setup(x, m, n_fluid, sweep, gamma, dt, geo, lo, hi):
+    """Per bond q = lo … hi−1 of the sweep order, (j, k) = sweep[q]: unit vector ê = (x_k − x_j)/|x_k − x_j|
     (geo[q, 0:3]), reduced mass μ = m_j m_k/(m_j + m_k) (geo[q, 3]), decay 1 − exp(−γ dt/μ)
     (geo[q, 4]), m_j, m_k (geo[q, 5:7]).
 
     Positions do not change during the sweeps, so these are the numbers each bond update would
     compute; the exponential is reused while consecutive bonds have the same γ dt/μ (equal masses:
-    once per chunk)."""
-    nb = sweep.shape[0]
-    for ch in prange((nb + _DASHPOT_CHUNK - 1) // _DASHPOT_CHUNK):
-        last_arg = math.nan
-        last_decay = 0.0
-        for q in range(ch * _DASHPOT_CHUNK, min(nb, (ch + 1) * _DASHPOT_CHUNK)):
-            j = n_fluid + sweep[q, 0]
-            k = n_fluid + sweep[q, 1]
-            e = sub((x[k, 0], x[k, 1], x[k, 2]), (x[j, 0], x[j, 1], x[j, 2]))
-            inv = 1.0 / math.sqrt(dot(e, e))
-            mj = m[j]
-            mk = m[k]
-            mu = mj * mk / (mj + mk)
-            arg = -gamma * dt / mu
-            if arg != last_arg:
-                last_arg = arg
-                last_decay = 1.0 - math.exp(arg)
-            geo[q, 0] = e[0] * inv
-            geo[q, 1] = e[1] * inv
-            geo[q, 2] = e[2] * inv
-            geo[q, 3] = mu
-            geo[q, 4] = last_decay
-            geo[q, 5] = mj
-            geo[q, 6] = mk
+    once per range)."""
+    last_arg = math.nan
+    last_decay = 0.0
+    for q in range(lo, hi):
+        j = n_fluid + sweep[q, 0]
+        k = n_fluid + sweep[q, 1]
+        e = sub((x[k, 0], x[k, 1], x[k, 2]), (x[j, 0], x[j, 1], x[j, 2]))
+        inv = 1.0 / math.sqrt(dot(e, e))
+        mj = m[j]
+        mk = m[k]
+        mu = mj * mk / (mj + mk)
+        arg = -gamma * dt / mu
+        if arg != last_arg:
+            last_arg = arg
+            last_decay = 1.0 - math.exp(arg)
+        geo[q, 0] = e[0] * inv
+        geo[q, 1] = e[1] * inv
+        geo[q, 2] = e[2] * inv
+        geo[q, 3] = mu
+        geo[q, 4] = last_decay
+        geo[q, 5] = mj
+        geo[q, 6] = mk
 
 
 @njit(cache=True, error_model="numpy")
-def _dashpot_sweeps(v, n_fluid, sweep, geo):
-    """Exact decay of each bond's relative normal velocity (eq. W3), equal and opposite, with the
-    geometry and decay factors of :func:`_dashpot_setup`: forward over the sweep order, then
-    backward. Consecutive bonds of one level share no particle, so their updates do not wait on
-    each other. (One loop body for both directions, written out: an inlined helper taking the
-    arrays costs a reference-count call per bond.)"""
-    nb = sweep.shape[0]
-    for step in range(2 * nb):
-        q = step if step < nb else 2 * nb - 1 - step
+def _dashpot_range(v, n_fluid, sweep, geo, lo, hi, forward):
+    """Exact decay of each bond's relative normal velocity (eq. W3), equal and opposite, over the
+    bonds lo … hi−1 of the sweep order (backward when not ``forward``), with the geometry and decay
+    factors of :func:`_dashpot_setup`. (One loop body for both directions, written out: an inlined
+    helper taking the arrays costs a reference-count call per bond.)"""
+    n = hi - lo
+    for step in range(n):
+        q = lo + step if forward else hi - 1 - step
         j = np.uint64(n_fluid + sweep[q, 0])
         k = np.uint64(n_fluid + sweep[q, 1])
         ex = geo[q, 0]
@@ -181,9 +202,25 @@ def _dashpot_sweeps(v, n_fluid, sweep, geo):
         v[k, 2] -= ak * ez
 
 
+@njit(cache=True, parallel=True)
+def _dashpot_sweeps(x, v, m, n_fluid, sweep, gamma, dt, geo, class_start):
+    """The forward sweep over the sweep order, then the backward one: the blocks' classes side by
+    side (they share no particle), each after its own set-up, the bonds between blocks alone after
+    them (forward) and before them (backward)."""
+    blocks = class_start.shape[0] - 2
+    for c in prange(blocks):
+        _dashpot_setup(x, m, n_fluid, sweep, gamma, dt, geo, class_start[c], class_start[c + 1])
+        _dashpot_range(v, n_fluid, sweep, geo, class_start[c], class_start[c + 1], True)
+    _dashpot_setup(x, m, n_fluid, sweep, gamma, dt, geo, class_start[blocks], class_start[blocks + 1])
+    _dashpot_range(v, n_fluid, sweep, geo, class_start[blocks], class_start[blocks + 1], True)
+    _dashpot_range(v, n_fluid, sweep, geo, class_start[blocks], class_start[blocks + 1], False)
+    for c in prange(blocks):
+        _dashpot_range(v, n_fluid, sweep, geo, class_start[c], class_start[c + 1], False)
+
+
 def implicit_dashpot(x, v, m, n_fluid, bonds, gamma, dt, work=None):
     """Exact decay of each bond's relative normal velocity over dt (eq. W3) in a symmetric sweep:
-    every bond in order over dt/2, then in reverse order over dt/2 (D11).
+    every bond in the sweep order over dt/2, then in reverse order over dt/2 (D11, D16).
 
     For bond (j, k) with reduced mass μ = m_j m_k/(m_j + m_k) the normal relative velocity
     decays by exp(−γ dt/μ) (= exp(−2γ dt/m_w) for equal masses); the impulse is applied equal and
@@ -191,18 +228,17 @@ def implicit_dashpot(x, v, m, n_fluid, bonds, gamma, dt, work=None):
     not symmetric in the bonds and, measured, drives in-plane tearing of the wall (and fluid
     escape) once γΔt/m_w exceeds about 1.3; the forward–backward sweep stays stable to ≥ 8.
 
-    ``work`` is :func:`dashpot_workspace` of ``bonds`` (built here when None). The sweeps run in
-    an order of the bonds that gives the same numbers as bond order (:func:`_dashpot_schedule`) and
-    lets consecutive updates overlap; the bond directions and decay factors (positions are fixed
-    during the sweeps) are computed first, in parallel.
+    ``work`` is :func:`dashpot_workspace` of ``bonds`` (built here when None). The sweep order
+    (:func:`dashpot_sweep_order`) is fixed by the bonds alone, so the result does not depend on the
+    thread count; each range of bonds computes its bond directions and decay factors (positions are
+    fixed during the sweeps) before its forward sweep.
     """
     if work is None:
         work = dashpot_workspace(bonds)
-    sweep, _, geo = work
+    sweep, _, class_start, geo = work
     if sweep.shape[0] == 0:
         return
-    _dashpot_setup(x, m, n_fluid, sweep, gamma, 0.5 * dt, geo)
-    _dashpot_sweeps(v, n_fluid, sweep, geo)
+    _dashpot_sweeps(x, v, m, n_fluid, sweep, gamma, 0.5 * dt, geo, class_start)
 
 
 @njit(cache=True)

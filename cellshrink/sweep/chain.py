@@ -50,7 +50,9 @@ class StateRecord:
 def missing_reason(state: StateFolder, result: dict | None, digest: str) -> str | None:
     """Why a state has no result that holds, from its own files (None: it has one)."""
     if result is not None:
-        return None if result.get("config_hash") == digest else "result.json is from another config"
+        if result.get("config_hash") == digest:
+            return None
+        return "result.json is from another config or particle numbering"
     if state.failed.exists():
         return f"failed (see {state.name}/{state.failed.name})"
     if state.checkpoint.exists():

@@ -194,7 +194,7 @@ def _time_step(w: _Wall, s: _State, cfl: float) -> float:
 
 def _half_kick(w: _Wall, s: _State, dt: float, damping: float) -> None:
     """v += a dt/2, then the exact bond-dashpot decay (W3) and the damping decay e^(−c dt/2)."""
-    kick(s.v, s.acc, 0.5 * dt)
+    kick(s.v, s.acc, 0.5 * dt, 0)
     if w.gamma > 0.0:
         implicit_dashpot(s.x, s.v, s.m, 0, w.bonds, w.gamma, 0.5 * dt)
     s.v *= math.exp(-0.5 * damping * dt)
@@ -290,7 +290,7 @@ def _deflate(w: _Wall, s: _State, ctl: dict) -> dict:
     rec, best, step, dts = [(0.0, vol / w.v_rest, p)], (-math.inf, 1.0, 0.0), 0, 0.0
     while step < ctl["max_steps"]:
         _half_kick(w, s, dt, ctl["damping"])
-        drift(s.x, s.v, dt)
+        drift(s.x, s.v, dt, 0)
         t += dt
         goal = 1.0 if best[0] >= ctl["p_slow"] and not buckled else FAST  # rate factor, changed smoothly
         factor += (goal - factor) * min(1.0, dt / (RAMP_PERIODS * ctl["period"]))

@@ -324,6 +324,15 @@ def test_compressed_estimate_gets_the_seeded_imperfection():
     above_rest = new_state(p, 0.5)
     r = np.linalg.norm(above_rest.x[above_rest.n_fluid:], axis=1)
     assert r.std() < 1e-12 * r.mean()  # a stretched sphere is laid out perfect
+    # the imperfection belongs to the point of the sphere, not to the wall numbering (D16): the k-th
+    # number of its stream goes to the icosphere's vertex k
+    from cellshrink.engine.layout import wall_mesh
+
+    mesh, _ = wall_mesh(p, a.targets.contraction)
+    k = np.random.default_rng([p.numerics.seed, 1]).standard_normal(a.n_wall)
+    r = np.linalg.norm(a.x[a.n_fluid:], axis=1)
+    np.testing.assert_allclose(r - r.mean(), (k[mesh.icosphere_index] - k.mean()) * p.wall.imperfection
+                               * mesh.l0.mean(), rtol=0, atol=1e-9 * r.mean())
 
 
 def test_shepard_above_rest_leaves_out_the_buckled_states():

@@ -6,7 +6,8 @@
   summation density (exact variational consistency of eq. F4);
 * Morris viscosity: Galilean invariance, zero net force, dissipation, Laplacian magnitude;
 * Newton's third law of pair_forces (fluid + wall), of wall_bond_forces, and of implicit_dashpot,
-  plus the exact exp(−2γ dt/m) decay of one bond;
+  plus the exact exp(−2γ dt/m) decay of one bond, and the dashpot's blocked sweep order (D16)
+  against a plain serial sweep, on one thread and on two;
 * continuity_rates for rigid motions and a uniform expansion.
 """
 
@@ -23,8 +24,8 @@ from cellshrink.physics.fluid import summation_density
 from cellshrink.physics.interactions import continuity_rates, pair_forces, pressure_terms
 from cellshrink.physics.kernel import KERNEL_IDS
 from cellshrink.physics.neighbours import build_neighbour_list
-from cellshrink.physics.wall import (bond_energy, bond_force, bond_tangent_stiffness, implicit_dashpot,
-                                     wall_bond_forces)
+from cellshrink.physics.wall import (DASHPOT_BLOCKS, bond_energy, bond_force, bond_tangent_stiffness,
+                                     dashpot_sweep_order, dashpot_workspace, implicit_dashpot, wall_bond_forces)
 
 KINDS = sorted(KERNEL_IDS.items())
 
@@ -435,6 +436,77 @@ def test_implicit_dashpot_single_bond_exact_decay(gamma, dt):
     assert abs(vn / (vn0 * decay) - 1.0) < 1e-12, (vn / vn0, decay)
     np.testing.assert_allclose(rel - vn * e, vt0, rtol=0, atol=1e-14 * np.linalg.norm(rel0))
     np.testing.assert_allclose(v[2] + v[3], com0, rtol=0, atol=1e-15 * np.abs(v).sum())
+
+
+def _serial_dashpot(x, v, m, nf, bonds, order, gamma, dt):
+    """The dashpot written plainly: every bond of ``order`` in turn over dt/2, then in reverse."""
+    v = v.copy()
+    for q in [*order, *order[::-1]]:
+        j, k = nf + bonds[q, 0], nf + bonds[q, 1]
+        e = x[k] - x[j]
+        e = e / np.linalg.norm(e)
+        mu = m[j] * m[k] / (m[j] + m[k])
+        impulse = mu * np.dot(v[k] - v[j], e) * (1.0 - math.exp(-gamma * 0.5 * dt / mu))
+        v[j] += impulse / m[j] * e
+        v[k] -= impulse / m[k] * e
+    return v
+
+
+def test_dashpot_sweep_order_blocks_share_no_particle():
+    from cellshrink.engine.layout import wall_numbering
+
+    unit, tris, _ = wall_numbering(4)
+    bonds = mesh_edges(tris)
+    n_w = unit.shape[0]
+    order, start = dashpot_sweep_order(bonds, n_w)
+    assert np.array_equal(np.sort(order), np.arange(bonds.shape[0]))
+    assert start.shape == (DASHPOT_BLOCKS + 2,) and start[0] == 0 and start[-1] == bonds.shape[0]
+    block = (np.arange(n_w) * DASHPOT_BLOCKS) // n_w
+    for c in range(DASHPOT_BLOCKS):
+        ends = block[bonds[order[start[c]:start[c + 1]]]]
+        assert np.all(ends == c)  # a block's bonds touch its own particles only
+        assert np.all(np.diff(order[start[c]:start[c + 1]]) != 0)
+    between = block[bonds[order[start[-2]:]]]
+    assert np.all(between[:, 0] != between[:, 1])
+    # numbered along the curve, the bonds between blocks are few: 5.8 % at level 4 (50 % in
+    # the icosphere's own numbering, whose halves interleave over the whole sphere)
+    assert (start[-1] - start[-2]) / bonds.shape[0] < 0.07
+    ico = dashpot_sweep_order(mesh_edges(icosphere(4)[1]), n_w)[1]
+    assert (ico[-1] - ico[-2]) / bonds.shape[0] > 0.5
+
+
+def test_implicit_dashpot_is_the_serial_sweep_of_its_order_on_any_thread_count():
+    import numba
+
+    from cellshrink.engine.layout import wall_numbering
+
+    unit, tris, _ = wall_numbering(3)
+    bonds = mesh_edges(tris)
+    nf = 5
+    rng = np.random.default_rng(11)
+    x = np.concatenate([rng.normal(0.0, 1e-6, (nf, 3)), unit * 30e-6 + rng.normal(0.0, 2e-7, unit.shape)])
+    m = np.concatenate([np.full(nf, 1e-12), rng.uniform(0.5, 2.0, unit.shape[0]) * 1e-13])
+    v0 = rng.normal(0.0, 0.2, x.shape)
+    gamma, dt = 5e-6, 3e-8
+    work = dashpot_workspace(bonds, unit.shape[0])
+    expected = _serial_dashpot(x, v0, m, nf, bonds, work[1], gamma, dt)
+    results = []
+    before = numba.get_num_threads()
+    try:
+        for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+            numba.set_num_threads(threads)
+            v = v0.copy()
+            implicit_dashpot(x, v, m, nf, bonds, gamma, dt, work)
+            results.append(v)
+    finally:
+        numba.set_num_threads(before)
+    for v in results:
+        np.testing.assert_array_equal(v, results[0])  # bit for bit, whatever the thread count
+    np.testing.assert_allclose(results[0], expected, rtol=0, atol=1e-13 * np.abs(v0).max())
+    assert np.abs(results[0] - v0).max() > 1e-3 * np.abs(v0).max()  # the dashpot did act
+    # another order of the same bonds gives other numbers: the order is part of the law (D16)
+    other = _serial_dashpot(x, v0, m, nf, bonds, np.arange(bonds.shape[0]), gamma, dt)
+    assert np.abs(other - expected).max() > 1e3 * 1e-13 * np.abs(v0).max()
 
 
 # ----------------------------------------------------------------------------- continuity (F2)

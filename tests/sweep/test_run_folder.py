@@ -129,7 +129,7 @@ def test_force_replaces_the_config_and_says_so(cheap, finished, tmp_path):
     assert json.loads((out / "states" / "01_x0.50" / "result.json").read_text())["stats"]["steps"] == 60
     # the fresh state's old result stays on disk but is not in the table of the new config
     assert (out / "states" / "00_x1.00" / "result.json").read_bytes() == old_fresh
-    assert "result.json is from another config: 00_x1.00" in lines[-1]
+    assert "result.json is from another config or particle numbering: 00_x1.00" in lines[-1]
     frame = read_metrics_csv(out / "metrics.csv")
     assert list(frame["state_index"]) == [1] and math.isnan(frame["x_over_x0"].iloc[0])
 
