@@ -11,6 +11,7 @@ cell above the wall's rest size (§11.2).
 from __future__ import annotations
 
 import numba
+import numpy as np
 import pytest
 
 from cellshrink.engine import run_state
@@ -75,5 +76,11 @@ def test_interior_pressure_force_balance_and_mass(food, which):
     assert m["wall_elastic_load_pa"] == pytest.approx(m["turgor_pa"], rel=0.03)
     delivered = m["fluid_mass_kg"] - m["mass_initial_kg"]
     assert m["mass_delivered_kg"] == pytest.approx(delivered, rel=1e-9, abs=1e-12 * m["fluid_mass_kg"])
-    assert m["v_rms_m_s"] < 0.05
+    # §8: the mean fluid v_rms over the last window below 0.05 m/s. The value at the stop is one sample
+    # of a fluctuating speed: over the last 30 % of the carrot fresh run it moves between 0.031 and
+    # 0.057 m/s (its window mean 0.040), and it happened to stop at 0.039 or at 0.052 (D16)
+    h = r.history
+    last = h["t"] >= h["t"][-1] - r.stats["window_s"]
+    assert float(np.mean(h["v_rms"][last])) < 0.05
+    assert m["v_rms_m_s"] < 0.1
     assert r.stats["dashpot_number"] < 4.0  # the implicit dashpot stays in its measured-stable range (D11)
