@@ -10,6 +10,7 @@ from cellshrink.geometry import (
     bond_rest_areas,
     fluid_shell_lattice,
     icosphere,
+    icosphere_along_curve,
     icosphere_bond_length_stats,
     mesh_edges,
     spatial_order,
@@ -106,10 +107,8 @@ def test_renumber_vertices_keeps_the_mesh():
 
 
 def test_wall_numbering_follows_the_curve():
-    from cellshrink.engine.layout import wall_numbering
-
     v, f = icosphere(4)
-    unit, tris, ico = wall_numbering(4)
+    unit, tris, ico = icosphere_along_curve(4)
     np.testing.assert_array_equal(unit, v[ico])
     np.testing.assert_array_equal(unit[tris], v[f])
     # the curve takes the lower hemisphere (z ≤ 0, the equator's 64 particles included) first, and

@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import theory
 from ..geometry import (bond_incidence, bond_rest_areas, fluid_shell_count, fluid_shell_lattice, hinge_incidence,
-                        icosphere, mesh_edges, mesh_hinges, renumber_vertices, spatial_order)
+                        icosphere_along_curve, mesh_edges, mesh_hinges, spatial_order)
 from ..params import NEAR_REST, ModelParams
 from ..physics.bending import hinge_rest_state
 from ..physics.self_contact import self_contact_strength, wall_exclusion_csr
@@ -42,21 +42,6 @@ class WallMesh:
     icosphere_index: np.ndarray  # (V,) the icosphere's own number of each wall particle (D16)
 
 
-# Morton cell of the wall numbering, in units of the unit sphere's diameter: finer than the bond of the
-# finest wall, and a power of two, so that the curve's halves and quarters split at the sphere's planes
-# of symmetry (D16)
-WALL_CURVE_CELL = 1.0 / 1024.0
-
-
-def wall_numbering(subdivisions: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The wall's unit-sphere vertices and outward triangles numbered along a Morton curve (D16), and
-    the icosphere's own number of each vertex: ``(unit (V,3), triangles (F,3), icosphere_index (V,))``."""
-    unit, tris = icosphere(subdivisions)
-    # the cell a hair above 2/1024, so that the points at +1 still fall in the 1024th cell
-    order = spatial_order(unit, 2.0 * WALL_CURVE_CELL * (1.0 + 1e-9))
-    unit, tris = renumber_vertices(unit, tris, order)
-    return unit, tris, order
-
 
 @dataclass
 class Layout:
@@ -74,7 +59,7 @@ class Layout:
 def wall_mesh(params: ModelParams, contraction: float) -> tuple[WallMesh, np.ndarray]:
     """The wall mesh and its unit-sphere vertices. Rest geometry: the laid-out sphere shrunk by
     λ_fresh, then by the contraction s(X) (§3, §5)."""
-    unit, tris, icosphere_index = wall_numbering(params.resolution.wall_subdivisions)
+    unit, tris, icosphere_index = icosphere_along_curve(params.resolution.wall_subdivisions)
     edges = mesh_edges(tris)
     verts_rest = unit * (params.derived.rest_radius * contraction)
     l0 = np.linalg.norm(verts_rest[edges[:, 1]] - verts_rest[edges[:, 0]], axis=1)

@@ -5,7 +5,7 @@ the caller); bonds are the mesh edges.  The fluid fills a ball with points on
 concentric spherical shells.
 
 Modules: ``mesh`` (icosphere, mesh edges, triangle and bond rest areas, bond
-incidence, bond length statistics, bending hinges and hinge incidence, renumbering) and
+incidence, bond length statistics, bending hinges and hinge incidence, renumbering along a Morton curve) and
 ``lattice`` (fluid shell lattice, Morton spatial order); every name is
 re-exported here (``MAX_SUBDIVISIONS`` too, outside ``__all__``).
 """
@@ -20,6 +20,7 @@ from .mesh import (
     bond_rest_areas,
     hinge_incidence,
     icosphere,
+    icosphere_along_curve,
     icosphere_bond_length_stats,
     mesh_edges,
     mesh_hinges,

@@ -13,9 +13,12 @@ import numbers
 
 import numpy as np
 
+from .lattice import spatial_order
+
 __all__ = [
     "icosphere",
     "renumber_vertices",
+    "icosphere_along_curve",
     "mesh_edges",
     "triangle_areas",
     "bond_rest_areas",
@@ -121,6 +124,23 @@ def renumber_vertices(vertices, triangles, order) -> tuple[np.ndarray, np.ndarra
     new_of_old = np.empty_like(o)
     new_of_old[o] = np.arange(o.size, dtype=np.int64)
     return np.ascontiguousarray(v[o]), np.ascontiguousarray(new_of_old[t])
+
+
+# Morton cell of the wall numbering, in units of the unit sphere's diameter: finer than the bond of the
+# finest wall, and a power of two, so that the curve's halves and quarters split at the sphere's planes
+# of symmetry (docs/model.md D16)
+CURVE_CELL = 1.0 / 1024.0
+
+
+def icosphere_along_curve(subdivisions: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`icosphere` with its vertices numbered along a Morton curve (docs/model.md D16), and the
+    icosphere's own number of each vertex: ``(vertices (V,3), triangles (F,3), icosphere_index (V,))``.
+    A contiguous range of the numbering is a compact patch of the sphere."""
+    unit, tris = icosphere(subdivisions)
+    # the cell a hair above 2/1024, so that the points at +1 still fall in the 1024th cell
+    order = spatial_order(unit, 2.0 * CURVE_CELL * (1.0 + 1e-9))
+    unit, tris = renumber_vertices(unit, tris, order)
+    return unit, tris, order
 
 
 # --------------------------------------------------------------------------

@@ -9,9 +9,12 @@ from numba import njit, prange
 
 
 @njit(cache=True, inline="always")
-def share(part, parts, n):
-    """(lo, hi) of the ``part``-th of ``parts`` contiguous, near-equal ranges of range(n)."""
-    return (part * n) // parts, ((part + 1) * n) // parts
+def owned_rows(part, parts, n_fluid, n):
+    """The rows thread ``part`` of ``parts`` owns (D16): its contiguous, near-equal share of the fluid
+    rows 0 … n_fluid−1 and its share of the wall rows n_fluid … n−1, as (lo_f, hi_f, lo_w, hi_w)."""
+    n_wall = n - n_fluid
+    return ((part * n_fluid) // parts, ((part + 1) * n_fluid) // parts,
+            n_fluid + (part * n_wall) // parts, n_fluid + ((part + 1) * n_wall) // parts)
 
 
 @njit(cache=True)
@@ -33,13 +36,10 @@ def _total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, a
     (f_bond holds the bond, dashpot and bending forces, f_self the self-contact, f_ambient the
     outside pressure of eq. A1). Each thread takes its share of the fluid and its share of the wall,
     the particles its pair and wall loops take (D16); ``parts`` is the thread count."""
-    n_wall = m.shape[0] - n_fluid
     for p in prange(parts):
-        lo, hi = share(p, parts, n_fluid)
-        _total_acceleration_rows(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, lo, hi)
-        lo, hi = share(p, parts, n_wall)
-        _total_acceleration_rows(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, n_fluid + lo,
-                                 n_fluid + hi)
+        lo_f, hi_f, lo_w, hi_w = owned_rows(p, parts, n_fluid, m.shape[0])
+        _total_acceleration_rows(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, lo_f, hi_f)
+        _total_acceleration_rows(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, lo_w, hi_w)
 
 
 @njit(cache=True)
@@ -55,12 +55,10 @@ def _add_scaled(y, dydt, dt, n_fluid, parts):
     """y ← y + dt·dy/dt, each thread over its share of the fluid and its share of the wall (the
     particles its pair and wall loops take, so that positions and velocities stay in the cache of
     the core that uses them next; D16); ``parts`` is the thread count."""
-    n_wall = y.shape[0] - n_fluid
     for p in prange(parts):
-        lo, hi = share(p, parts, n_fluid)
-        _add_scaled_rows(y, dydt, dt, lo, hi)
-        lo, hi = share(p, parts, n_wall)
-        _add_scaled_rows(y, dydt, dt, n_fluid + lo, n_fluid + hi)
+        lo_f, hi_f, lo_w, hi_w = owned_rows(p, parts, n_fluid, y.shape[0])
+        _add_scaled_rows(y, dydt, dt, lo_f, hi_f)
+        _add_scaled_rows(y, dydt, dt, lo_w, hi_w)
 
 
 def total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc):

@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from cellshrink.geometry import bond_incidence, bond_rest_areas, icosphere, mesh_edges
+from cellshrink.geometry import bond_incidence, bond_rest_areas, icosphere, icosphere_along_curve, mesh_edges
 from cellshrink.physics.coupling import contact_force, contact_potential, contact_stiffness
 from cellshrink.physics.fluid import summation_density
 from cellshrink.physics.interactions import continuity_rates, pair_forces, pressure_terms
@@ -453,9 +453,7 @@ def _serial_dashpot(x, v, m, nf, bonds, order, gamma, dt):
 
 
 def test_dashpot_sweep_order_blocks_share_no_particle():
-    from cellshrink.engine.layout import wall_numbering
-
-    unit, tris, _ = wall_numbering(4)
+    unit, tris, _ = icosphere_along_curve(4)
     bonds = mesh_edges(tris)
     n_w = unit.shape[0]
     order, start = dashpot_sweep_order(bonds, n_w)
@@ -478,9 +476,7 @@ def test_dashpot_sweep_order_blocks_share_no_particle():
 def test_implicit_dashpot_is_the_serial_sweep_of_its_order_on_any_thread_count():
     import numba
 
-    from cellshrink.engine.layout import wall_numbering
-
-    unit, tris, _ = wall_numbering(3)
+    unit, tris, _ = icosphere_along_curve(3)
     bonds = mesh_edges(tris)
     nf = 5
     rng = np.random.default_rng(11)

@@ -64,3 +64,16 @@ def test_wall_normal_load_and_distances():
     nearest_wall_distance(x, n_fluid, out)
     np.testing.assert_allclose(out, [2.0, 2.0])  # (0,0,0) to (0,0,2); (1,0,0) to (3,0,0)
     assert fluid_volume(np.array([2.0, 3.0, 7.0]), np.array([4.0, 6.0, 1.0]), 2) == 1.0
+
+
+def test_owned_rows_split_fluid_and_wall_over_the_threads():
+    from cellshrink.physics.integrate import owned_rows
+
+    for parts in (1, 2, 3, 4):
+        rows = [owned_rows(p, parts, 7, 12) for p in range(parts)]
+        fluid = [i for lo_f, hi_f, _, _ in rows for i in range(lo_f, hi_f)]
+        wall = [i for _, _, lo_w, hi_w in rows for i in range(lo_w, hi_w)]
+        assert fluid == list(range(7)) and wall == list(range(7, 12))  # each row once, in order
+        sizes = [hi_f - lo_f for lo_f, hi_f, _, _ in rows]
+        assert max(sizes) - min(sizes) <= 1
+    assert owned_rows(1, 2, 6333, 8895) == (3166, 6333, 6333 + 1281, 8895)
