@@ -10,8 +10,16 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .kernel import WENDLAND_C2, kernel_w
+from .kernel import WENDLAND_C2, kernel_w, kernel_w_factor, kernel_w_q
+from .neighbours import fluid_end
 from .vec3 import dot, sub
+
+# The neighbour loops' floating-point mode (docs/model.md D17): fused multiply-add contraction and
+# reassociation of each particle's own sums, so that the compiler runs a particle's fluid list
+# entries four at a time in vector registers. A particle's sums are still formed by one thread in
+# an order fixed by its list and the compiled code alone, so results stay independent of the thread
+# count, bit for bit; NaN/inf semantics are kept for the non-finite checks.
+SUMS = {"contract", "reassoc"}
 
 
 @njit(cache=True, inline="always")
@@ -63,40 +71,39 @@ def viscous_coefficient(m_j: float, mu: float, inv_rho_i: float, inv_rho_j: floa
     return m_j * 2.0 * mu * f * r2 * inv_rho_i * inv_rho_j / (r2 + eps2)
 
 
-@njit(cache=True, inline="always")
-def _shepard_of(i, x, m, rho, n_fluid, start, nbr, h, kind, support2, out):
-    w0 = kernel_w(0.0, h, kind)
+@njit(cache=True, inline="always", fastmath=SUMS)
+def _shepard_of(i, x, m, vol, n_fluid, start, nbr, inv_h, w_factor, kind, out):
+    w0 = kernel_w_q(0.0, w_factor, kind)
     num = m[i] * w0
-    den = m[i] / rho[i] * w0
+    den = vol[i] * w0
     xi = (x[i, 0], x[i, 1], x[i, 2])
-    for k in range(start[i], start[i + 1]):
-        j = nbr[np.uint64(k)]  # unsigned slots and indices: no negative-index wrap-around
-        if j >= n_fluid:
-            continue
-        j = np.uint64(j)
+    for k in range(start[i], fluid_end(i, start, nbr, n_fluid)):  # W = 0 beyond 2h: exact zeros
+        j = np.uint64(nbr[np.uint64(k)])  # unsigned slots and indices: no negative-index wrap-around
         d = sub(xi, (x[j, 0], x[j, 1], x[j, 2]))
-        r2 = dot(d, d)
-        if r2 >= support2:
-            continue
-        w = kernel_w(np.sqrt(r2), h, kind)
+        w = kernel_w_q(np.sqrt(dot(d, d)) * inv_h, w_factor, kind)
         num += m[j] * w
-        den += m[j] / rho[j] * w
+        den += vol[j] * w
     out[i] = num / den
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=SUMS)
 def shepard_density(x, m, rho, n_fluid, start, nbr, h, kind, out):
     """Shepard re-normalisation ρ_i = Σ_j m_j W_ij / Σ_j (m_j/ρ_j) W_ij over fluid j (self included) (eq. F6).
 
-    Writes into ``out`` (length ≥ n_fluid) so that every particle sees the old densities.
+    Writes into ``out`` (length ≥ n_fluid) so that every particle sees the old densities. Each
+    particle's sums are reassociated like those of the pair passes (D17).
     """
-    support2 = 4.0 * h * h
-    if kind == WENDLAND_C2:  # the default kernel as a constant of the loop (same numbers)
+    inv_h = 1.0 / h
+    w_factor = kernel_w_factor(h, kind)
+    vol = np.empty(n_fluid)
+    for i in prange(n_fluid):
+        vol[i] = m[i] / rho[i]
+    if kind == WENDLAND_C2:  # the default kernel as a constant of the loop
         for i in prange(n_fluid):
-            _shepard_of(i, x, m, rho, n_fluid, start, nbr, h, 0, support2, out)
+            _shepard_of(i, x, m, vol, n_fluid, start, nbr, inv_h, w_factor, 0, out)
     else:
         for i in prange(n_fluid):
-            _shepard_of(i, x, m, rho, n_fluid, start, nbr, h, kind, support2, out)
+            _shepard_of(i, x, m, vol, n_fluid, start, nbr, inv_h, w_factor, kind, out)
 
 
 @njit(cache=True, parallel=True)

@@ -6,9 +6,11 @@ kick–drift–kick of docs/model.md §8) and :func:`pair_forces` (pressure, vis
 wall self-contact).
 
 Each particle gathers over its own CSR neighbour slice and writes only its own entries, so the
-loop runs in parallel without atomics and its result does not depend on the thread count. Both
-members of a pair evaluate the same scalar law on the same squared distance, so pair
-contributions are exactly equal and opposite (Newton's third law to round-off, §10.2).
+loop runs in parallel without atomics and its result does not depend on the thread count. A fluid
+particle's fluid entries (the first part of its slice) run in one branch-free loop that the
+compiler vectorises, its few wall entries in a second one (D17). Both members of a pair evaluate
+the same scalar law on the same squared distance, so pair contributions are equal and opposite
+(Newton's third law to round-off, §10.2).
 """
 
 from __future__ import annotations
@@ -19,18 +21,15 @@ import numpy as np
 from numba import njit, prange
 
 from .coupling import contact_force, contact_stiffness
-from .fluid import (continuity_rate, density_diffusion, eos_pressure, pressure_coefficient, tensile_coefficient,
+from .fluid import (SUMS, continuity_rate, density_diffusion, eos_pressure, pressure_coefficient, tensile_coefficient,
                     tensile_factor, viscous_coefficient)
 from .kernel import WENDLAND_C2, kernel_f_factor, kernel_f_q, kernel_w, kernel_w_factor, kernel_w_q
+from .neighbours import fluid_end
 from .vec3 import dot, sub
 from .self_contact import is_excluded, self_contact_force, self_contact_stiffness
 
-# Fused multiply-add contraction only: no reassociation, so sums stay in list order and results
-# stay independent of the thread count; NaN/inf semantics are kept for the non-finite checks.
-FAST = {"contract"}
 
-
-@njit(cache=True, inline="always", fastmath=FAST)
+@njit(cache=True, inline="always", fastmath=SUMS)
 def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kind, diffusion, corrected, drho,
                    fpair, qpair):
     """dρ_i/dt of fluid particle i into drho[i]; F and q = r/h of its fluid list entries into fpair
@@ -43,12 +42,9 @@ def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kin
     vi = (v[i, 0], v[i, 1], v[i, 2])
     g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
     b00 = b01 = b02 = b11 = b12 = b22 = 0.0
-    for s0 in range(start[i], start[i + 1]):
+    for s0 in range(start[i], fluid_end(i, start, nbr, n_fluid)):  # one branch-free (vector) loop
         s = np.uint64(s0)
-        j = nbr[s]
-        if j >= n_fluid:
-            continue
-        j = np.uint64(j)
+        j = np.uint64(nbr[s])
         d = sub(xi, (x[j, 0], x[j, 1], x[j, 2]))
         dx, dy, dz = d
         # F = 0 beyond the support 2h: such entries (list skin) add exact zeros below
@@ -107,7 +103,7 @@ def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kin
     drho[i] = dr + dd
 
 
-@njit(cache=True, parallel=True, fastmath=FAST)
+@njit(cache=True, parallel=True, fastmath=SUMS)
 def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corrected, drho, fpair, qpair):
     """dρ_i/dt of every fluid particle (eq. F2, plus the δ-SPH term F7 when ``diffusion`` > 0).
 
@@ -123,7 +119,7 @@ def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corr
     entries of the list are left as they are; the force pass does not read them).
 
     The default case (Wendland C2, corrected, no δ-SPH term) runs a loop compiled with those
-    choices as constants; every case sums in the same order, so the results are the same.
+    choices as constants, so that it has no branch and is vectorised (D17).
     """
     inv_h = 1.0 / h
     factor = kernel_f_factor(h, kind)
@@ -181,7 +177,7 @@ def _store_particle(i, ax, ay, az, cx, cy, cz, ks, acc, fcontact, kcontact):
     kcontact[i] = ks
 
 
-@njit(cache=True, inline="always", fastmath=FAST)
+@njit(cache=True, inline="always", fastmath=SUMS)
 def _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, qpair, kind, mu, p_over_rho2, inv_rho, tensile,
                      w_scale, eps2, contact, tensile_on, acc, fcontact, kcontact):
     """Fluid particle i: SPH pressure, artificial pressure and viscosity over its fluid neighbours,
@@ -196,26 +192,30 @@ def _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, qpair, kind, mu, p_
     pr_i = p_over_rho2[i]
     ir_i = inv_rho[i]
     t_i = tensile[i]
-    for s0 in range(start[i], start[i + 1]):
+    fend = fluid_end(i, start, nbr, n_fluid)
+    for s0 in range(start[i], fend):  # the fluid entries: one branch-free (vector) loop
         s = np.uint64(s0)  # unsigned slots and indices: no negative-index wrap-around in the loop
-        jn = nbr[s]
-        j = np.uint64(jn)
+        j = np.uint64(nbr[s])
         d = sub(xi, (x[j, 0], x[j, 1], x[j, 2]))
         dx, dy, dz = d
         r2 = dot(d, d)
-        if jn < n_fluid:
-            f = fpair[s]  # 0 beyond the support: the terms below vanish exactly
-            vx, vy, vz = sub(vi, (v[j, 0], v[j, 1], v[j, 2]))
-            cp = pressure_coefficient(m[j], pr_i, p_over_rho2[j], f)
-            if tensile_on:
-                r_ij = t_i + tensile[j]
-                if r_ij > 0.0:  # only where a negative pressure switched the artificial pressure on
-                    cp += tensile_coefficient(m[j], r_ij, kernel_w_q(qpair[s], w_scale, kind), f)
-            cv = viscous_coefficient(m[j], mu, ir_i, inv_rho[j], f, r2, eps2)
-            ax += cp * dx + cv * vx
-            ay += cp * dy + cv * vy
-            az += cp * dz + cv * vz
-        elif r2 < rc2:
+        f = fpair[s]  # 0 beyond the support: the terms below vanish exactly
+        vx, vy, vz = sub(vi, (v[j, 0], v[j, 1], v[j, 2]))
+        cp = pressure_coefficient(m[j], pr_i, p_over_rho2[j], f)
+        if tensile_on:
+            # R_ij = 0 where no negative pressure switched the artificial pressure on: the term is
+            # then an exact zero, so it is added unconditionally (no branch in the loop)
+            cp += tensile_coefficient(m[j], t_i + tensile[j], kernel_w_q(qpair[s], w_scale, kind), f)
+        cv = viscous_coefficient(m[j], mu, ir_i, inv_rho[j], f, r2, eps2)
+        ax += cp * dx + cv * vx
+        ay += cp * dy + cv * vy
+        az += cp * dz + cv * vz
+    for s0 in range(fend, start[i + 1]):  # the wall entries: contact within r_c
+        j = np.uint64(nbr[np.uint64(s0)])
+        d = sub(xi, (x[j, 0], x[j, 1], x[j, 2]))
+        dx, dy, dz = d
+        r2 = dot(d, d)
+        if r2 < rc2:
             c, kc = _contact_pair(r2, contact)
             cx += c * dx
             cy += c * dy
@@ -224,7 +224,7 @@ def _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, qpair, kind, mu, p_
     _store_particle(i, ax, ay, az, cx, cy, cz, ks, acc, fcontact, kcontact)
 
 
-@njit(cache=True, inline="always", fastmath=FAST)
+@njit(cache=True, inline="always", fastmath=SUMS)
 def _wall_forces_of(i, x, n_fluid, start, nbr, contact, wall_contact, excl_start, excl_other, acc, fcontact,
                     kcontact, fself):
     """Wall particle i: contact over its fluid neighbours (fcontact[i]), self-contact over the wall
@@ -263,7 +263,7 @@ def _wall_forces_of(i, x, n_fluid, start, nbr, contact, wall_contact, excl_start
     fself[w, 2] = sz
 
 
-@njit(cache=True, parallel=True, fastmath=FAST)
+@njit(cache=True, parallel=True, fastmath=SUMS)
 def pair_forces(x, v, m, n_fluid, start, nbr, fpair, qpair, h, kind, mu, p_over_rho2, inv_rho, tensile, spacing,
                 contact, wall_contact, excl_start, excl_other, acc, fcontact, kcontact, fself):
     """Evaluate the pair forces (eqs. F4, F5, F8, C1, SC1) at the positions of the last

@@ -202,6 +202,17 @@ def _transpose(tmp, cap_start, start):
     return nbr
 
 
+@njit(cache=True, inline="always")
+def fluid_end(i, start, nbr, n_fluid):
+    """End of particle i's fluid entries in a list whose fluid particles are numbered 0 … n_fluid − 1
+    before the wall ones: slices are sorted ascending, so a slice holds its fluid neighbours first
+    and its wall ones last (a fluid particle has a few, found by a short backward scan)."""
+    e = start[i + 1]
+    while e > start[i] and nbr[np.uint64(e - 1)] >= n_fluid:
+        e -= 1
+    return e
+
+
 @njit(cache=True)
 def _exclusive_sum(cnt):
     """``start[0] = 0``, ``start[i+1] = start[i] + cnt[i]``."""

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import pytest
 
@@ -22,7 +23,7 @@ from cellshrink.geometry import bond_incidence, bond_rest_areas, icosphere, icos
 from cellshrink.physics.coupling import contact_force, contact_potential, contact_stiffness
 from cellshrink.physics.fluid import summation_density
 from cellshrink.physics.interactions import continuity_rates, pair_forces, pressure_terms
-from cellshrink.physics.kernel import KERNEL_IDS
+from cellshrink.physics.kernel import KERNEL_IDS, kernel_f, kernel_w
 from cellshrink.physics.neighbours import build_neighbour_list
 from cellshrink.physics.wall import (DASHPOT_BLOCKS, bond_energy, bond_force, bond_tangent_stiffness,
                                      dashpot_sweep_order, dashpot_workspace, implicit_dashpot, wall_bond_forces)
@@ -336,7 +337,6 @@ def test_artificial_pressure_under_tension(name, kind):
     s2, n2 = build_neighbour_list(pos, np.zeros(2, np.uint8), 2.0 * h, RC)[:2]
     a0 = _forces(pos, np.zeros((2, 3)), mm, rr, 2, s2, n2, h, kind)[0]
     a1 = _forces(pos, np.zeros((2, 3)), mm, rr, 2, s2, n2, h, kind, tensile_eps=0.2)[0]
-    from cellshrink.physics.kernel import kernel_f, kernel_w
     r_ij = 2 * 0.2 * 100e3 / rr[0] ** 2
     f = (kernel_w(0.8 * DELTA, h, kind) / kernel_w(h / 1.3, h, kind)) ** 4
     expected = -mm[1] * r_ij * f * kernel_f(0.8 * DELTA, h, kind) * (-0.8 * DELTA)  # x_0 − x_1 = −0.8 Δ
@@ -627,3 +627,59 @@ def test_contact_strength_rejects_attraction_dominated_standoff():
     from cellshrink import theory
     with pytest.raises(ValueError, match="attraction"):
         theory.contact_repulsion_strength(2e5, 1e-11, 1e-5, 0.9, 1.5, 0.2)
+
+
+# ------------------------------------------------------------- the vector loops (docs/model.md D17)
+def test_vector_pair_passes_thread_independent_and_match_plain_sums():
+    """The continuity, force and Shepard passes reassociate each particle's sums (vector loops):
+    the same bits on one and two threads, and within round-off of the sums taken in list order."""
+    from cellshrink.physics.fluid import shepard_density
+    x, v, m, rho, n_f, is_wall = _mixed_cloud()
+    h = 1.3 * DELTA
+    start, nbr = build_neighbour_list(x, is_wall, 2.0 * h, RC)[:2]
+    n = x.shape[0]
+
+    def passes(kind, corrected):
+        fpair, qpair = _pair_buffers(nbr)
+        drho = np.zeros(n)
+        continuity_rates(x, v, m, rho, n_f, start, nbr, h, kind, 0.0, corrected, drho, fpair, qpair)
+        acc = _forces(x, v, m, rho, n_f, start, nbr, h, kind, mu=0.1, tensile_eps=0.2)
+        out = np.zeros(n_f)
+        shepard_density(x, m, rho, n_f, start, nbr, h, kind, out)
+        return (drho[:n_f], fpair, qpair, *acc, out)
+
+    old = numba.get_num_threads()
+    try:
+        for name, kind in KINDS:
+            for corrected in (True, False):
+                numba.set_num_threads(1)
+                one = passes(kind, corrected)
+                numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+                two = passes(kind, corrected)
+                for a, b in zip(one, two):
+                    assert np.array_equal(a, b), (name, corrected)
+    finally:
+        numba.set_num_threads(old)
+    # against plain sums in list order (Wendland C2, standard continuity and Shepard)
+    kind = KERNEL_IDS["wendland_c2"]
+    drho, fpair, _, acc, _, _, shep = passes(kind, False)
+    i_of = np.repeat(np.arange(n), np.diff(start))
+    fluid_pair = (i_of < n_f) & (nbr < n_f)
+    i, j = i_of[fluid_pair], nbr[fluid_pair].astype(np.int64)
+    d = x[i] - x[j]
+    r = np.sqrt((d * d).sum(1))
+    f = np.array([kernel_f(rr, h, kind) for rr in r])
+    # near q = 2 the factor (1 − q/2)³ cancels: compare on the scale of the largest F
+    assert np.abs(fpair[fluid_pair] - f).max() <= 1e-13 * np.abs(f).max()
+    terms = m[j] * f * ((v[i] - v[j]) * d).sum(1)
+    plain = np.zeros(n_f)
+    for k in range(terms.size):  # one by one, in list order
+        plain[i[k]] += terms[k]
+    scale = np.abs(terms).max()
+    assert np.abs(drho - plain).max() <= 1e-13 * scale * 60
+    w = np.array([kernel_w(rr, h, kind) for rr in r])
+    num = m[:n_f] * kernel_w(0.0, h, kind)
+    den = m[:n_f] / rho[:n_f] * kernel_w(0.0, h, kind)
+    np.add.at(num, i, m[j] * w)
+    np.add.at(den, i, m[j] / rho[j] * w)
+    assert np.allclose(shep, num / den, rtol=1e-13, atol=0.0)
