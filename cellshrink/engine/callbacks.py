@@ -131,7 +131,7 @@ class ShepardReinit(Callback):
     def before_forces(self, s: CellState) -> None:
         if s.step_count % self.every == 0:
             nf = s.n_fluid
-            shepard_density(s.x, s.m, s.rho, nf, s.nl_start, s.nl, s.h, s.kernel, s.rho_tmp)
+            shepard_density(s.x, s.m, s.rho, nf, s.nl_start, s.nl, s.nl_fluid_end, s.h, s.kernel, s.rho_tmp)
             s.rho[:nf] = s.rho_tmp
 
 

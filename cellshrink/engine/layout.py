@@ -42,7 +42,6 @@ class WallMesh:
     icosphere_index: np.ndarray  # (V,) the icosphere's own number of each wall particle (D16)
 
 
-
 @dataclass
 class Layout:
     """Particles of a freshly laid-out state."""

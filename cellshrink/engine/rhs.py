@@ -15,7 +15,7 @@ from .. import theory
 from ..physics.ambient import ambient_pressure_forces
 from ..physics.integrate import fluid_volume, total_acceleration, wall_normal_load
 from ..physics.interactions import continuity_rates, pair_forces, pressure_terms
-from ..physics.neighbours import build_neighbour_list, max_displacement_sq
+from ..physics.neighbours import build_neighbour_list, fluid_ends, max_displacement_sq
 from ..physics.bending import bending_forces
 from ..physics.wall import longest_bond, mesh_measures, wall_bond_forces
 from ..params import CONTAINMENT_RATIO
@@ -62,10 +62,12 @@ def set_contact(s: CellState) -> None:
 
 
 def build_list(s: CellState) -> None:
-    """Neighbour list from the reference positions (so a restored run rebuilds the same list)."""
+    """Neighbour list from the reference positions (so a restored run rebuilds the same list), with
+    where each fluid particle's fluid entries end (the pair loops run over the two parts apart, D17)."""
     d_c = s.self_contact[0]
     s.nl_start, s.nl = build_neighbour_list(s.x_ref, s.is_wall, 2.0 * s.h + s.skin, s.rc + s.skin,
                                             d_c + s.skin if d_c > 0.0 else 0.0)[:2]
+    s.nl_fluid_end = fluid_ends(s.nl_start, s.nl, s.n_fluid)
     s.fpair = np.zeros(s.nl.shape[0])
     s.qpair = np.zeros(s.nl.shape[0])
     s.rebuilds += 1
@@ -82,7 +84,7 @@ def needs_rebuild(s: CellState) -> bool:
 def continuity(s: CellState) -> None:
     """dρ/dt at the current positions and velocities (eq. F2c or F2, + F7); fills the per-pair
     kernel factors and distances that :func:`evaluate` reuses."""
-    continuity_rates(s.x, s.v, s.m, s.rho, s.n_fluid, s.nl_start, s.nl, s.h, s.kernel, s.diffusion,
+    continuity_rates(s.x, s.v, s.m, s.rho, s.n_fluid, s.nl_start, s.nl, s.nl_fluid_end, s.h, s.kernel, s.diffusion,
                      s.params.numerics.continuity == "corrected", s.drho, s.fpair, s.qpair)
 
 
@@ -96,9 +98,10 @@ def evaluate(s: CellState) -> None:
     p_a = s.background
     pressure_terms(s.rho, nf, p.fluid.density_kg_m3, p.fluid.modulus_pa, p_a, n.negative_pressure == "clamp",
                    n.pressure_floor_pa, tensile_eps, s.p_over_rho2, s.inv_rho, s.tensile)
-    pair_forces(s.x, s.v, s.m, nf, s.nl_start, s.nl, s.fpair, s.qpair, s.h, s.kernel, p.fluid.viscosity_pa_s,
-                s.p_over_rho2, s.inv_rho, s.tensile, s.h / p.resolution.smoothing_eta, (s.r0, s.rc, s.d_rep, s.d_att),
-                s.self_contact, s.excl_start, s.excl_other, s.acc_sph, s.fcontact, s.kcontact, s.fself)
+    pair_forces(s.x, s.v, s.m, nf, s.nl_start, s.nl, s.nl_fluid_end, s.fpair, s.qpair, s.h, s.kernel,
+                p.fluid.viscosity_pa_s, s.p_over_rho2, s.inv_rho, s.tensile, s.h / p.resolution.smoothing_eta,
+                (s.r0, s.rc, s.d_rep, s.d_att), s.self_contact, s.excl_start, s.excl_other, s.acc_sph, s.fcontact,
+                s.kcontact, s.fself)
     gamma_explicit = s.wall_damping if p.wall.dashpot == "explicit" else 0.0
     wall_bond_forces(s.x, s.v, nf, s.bonds, s.l0, s.area0, s.inc_start, s.inc_bond, s.inc_other,
                      p.cell.wall_shear_modulus_pa * p.cell.wall_thickness_m, gamma_explicit, s.fbond, s.kt_wall)

@@ -11,7 +11,6 @@ import numpy as np
 from numba import njit, prange
 
 from .kernel import WENDLAND_C2, kernel_w, kernel_w_factor, kernel_w_q
-from .neighbours import fluid_end
 from .vec3 import dot, sub
 
 # The neighbour loops' floating-point mode (docs/model.md D17): fused multiply-add contraction and
@@ -72,12 +71,12 @@ def viscous_coefficient(m_j: float, mu: float, inv_rho_i: float, inv_rho_j: floa
 
 
 @njit(cache=True, inline="always", fastmath=SUMS)
-def _shepard_of(i, x, m, vol, n_fluid, start, nbr, inv_h, w_factor, kind, out):
+def _shepard_of(i, x, m, vol, start, nbr, fend, inv_h, w_factor, kind, out):
     w0 = kernel_w_q(0.0, w_factor, kind)
     num = m[i] * w0
     den = vol[i] * w0
     xi = (x[i, 0], x[i, 1], x[i, 2])
-    for k in range(start[i], fluid_end(i, start, nbr, n_fluid)):  # W = 0 beyond 2h: exact zeros
+    for k in range(start[i], fend[i]):  # the fluid entries (W = 0 beyond 2h: exact zeros)
         j = np.uint64(nbr[np.uint64(k)])  # unsigned slots and indices: no negative-index wrap-around
         d = sub(xi, (x[j, 0], x[j, 1], x[j, 2]))
         w = kernel_w_q(np.sqrt(dot(d, d)) * inv_h, w_factor, kind)
@@ -87,9 +86,10 @@ def _shepard_of(i, x, m, vol, n_fluid, start, nbr, inv_h, w_factor, kind, out):
 
 
 @njit(cache=True, parallel=True, fastmath=SUMS)
-def shepard_density(x, m, rho, n_fluid, start, nbr, h, kind, out):
+def shepard_density(x, m, rho, n_fluid, start, nbr, fend, h, kind, out):
     """Shepard re-normalisation ρ_i = Σ_j m_j W_ij / Σ_j (m_j/ρ_j) W_ij over fluid j (self included) (eq. F6).
 
+    ``fend`` (:func:`~.neighbours.fluid_ends`): where each fluid particle's fluid entries end.
     Writes into ``out`` (length ≥ n_fluid) so that every particle sees the old densities. Each
     particle's sums are reassociated like those of the pair passes (D17).
     """
@@ -100,10 +100,10 @@ def shepard_density(x, m, rho, n_fluid, start, nbr, h, kind, out):
         vol[i] = m[i] / rho[i]
     if kind == WENDLAND_C2:  # the default kernel as a constant of the loop
         for i in prange(n_fluid):
-            _shepard_of(i, x, m, vol, n_fluid, start, nbr, inv_h, w_factor, 0, out)
+            _shepard_of(i, x, m, vol, start, nbr, fend, inv_h, w_factor, 0, out)
     else:
         for i in prange(n_fluid):
-            _shepard_of(i, x, m, vol, n_fluid, start, nbr, inv_h, w_factor, kind, out)
+            _shepard_of(i, x, m, vol, start, nbr, fend, inv_h, w_factor, kind, out)
 
 
 @njit(cache=True, parallel=True)

@@ -24,13 +24,12 @@ from .coupling import contact_force, contact_stiffness
 from .fluid import (SUMS, continuity_rate, density_diffusion, eos_pressure, pressure_coefficient, tensile_coefficient,
                     tensile_factor, viscous_coefficient)
 from .kernel import WENDLAND_C2, kernel_f_factor, kernel_f_q, kernel_w, kernel_w_factor, kernel_w_q
-from .neighbours import fluid_end
 from .vec3 import dot, sub
 from .self_contact import is_excluded, self_contact_force, self_contact_stiffness
 
 
 @njit(cache=True, inline="always", fastmath=SUMS)
-def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kind, diffusion, corrected, drho,
+def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, fend, inv_h, factor, kind, diffusion, corrected, drho,
                    fpair, qpair):
     """dρ_i/dt of fluid particle i into drho[i]; F and q = r/h of its fluid list entries into fpair
     and qpair (see :func:`continuity_rates`). List slots and neighbour indices are used as unsigned
@@ -42,7 +41,7 @@ def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kin
     vi = (v[i, 0], v[i, 1], v[i, 2])
     g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
     b00 = b01 = b02 = b11 = b12 = b22 = 0.0
-    for s0 in range(start[i], fluid_end(i, start, nbr, n_fluid)):  # one branch-free (vector) loop
+    for s0 in range(start[i], fend[i]):  # the fluid entries: one branch-free (vector) loop
         s = np.uint64(s0)
         j = np.uint64(nbr[s])
         d = sub(xi, (x[j, 0], x[j, 1], x[j, 2]))
@@ -104,7 +103,7 @@ def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kin
 
 
 @njit(cache=True, parallel=True, fastmath=SUMS)
-def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corrected, drho, fpair, qpair):
+def continuity_rates(x, v, m, rho, n_fluid, start, nbr, fend, h, kind, diffusion, corrected, drho, fpair, qpair):
     """dρ_i/dt of every fluid particle (eq. F2, plus the δ-SPH term F7 when ``diffusion`` > 0).
 
     ``corrected``: dρ_i/dt = −ρ_i tr(G_i B_i⁻¹) with G_i = Σ_j V_j (v_j − v_i) ⊗ ∇_i W_ij and
@@ -113,6 +112,7 @@ def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corr
     (a particle with too few neighbours) the standard form is used instead. Otherwise the
     standard form Σ_j m_j (v_i − v_j)·∇_i W_ij.
 
+    ``fend`` (:func:`~.neighbours.fluid_ends`): where each fluid particle's fluid entries end.
     Also stores the kernel gradient factor F_ij (0 beyond the support) and q_ij = r_ij/h of every
     fluid–fluid list entry in ``fpair`` and ``qpair``, which :func:`pair_forces` reuses at the same
     positions: q gives the W_ij of the artificial pressure without a second square root (wall
@@ -128,11 +128,11 @@ def continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corr
         vol[i] = m[i] / rho[i]
     if kind == WENDLAND_C2 and corrected and not diffusion > 0.0:
         for i in prange(n_fluid):
-            _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, 0, 0.0, True, drho, fpair,
+            _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, fend, inv_h, factor, 0, 0.0, True, drho, fpair,
                            qpair)
     else:
         for i in prange(n_fluid):
-            _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, inv_h, factor, kind, diffusion, corrected,
+            _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, fend, inv_h, factor, kind, diffusion, corrected,
                            drho, fpair, qpair)
 
 
@@ -178,7 +178,7 @@ def _store_particle(i, ax, ay, az, cx, cy, cz, ks, acc, fcontact, kcontact):
 
 
 @njit(cache=True, inline="always", fastmath=SUMS)
-def _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, qpair, kind, mu, p_over_rho2, inv_rho, tensile,
+def _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fend, fpair, qpair, kind, mu, p_over_rho2, inv_rho, tensile,
                      w_scale, eps2, contact, tensile_on, acc, fcontact, kcontact):
     """Fluid particle i: SPH pressure, artificial pressure and viscosity over its fluid neighbours,
     contact over its wall neighbours; stored in acc[i], fcontact[i], kcontact[i]. ``tensile_on``
@@ -192,8 +192,8 @@ def _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, qpair, kind, mu, p_
     pr_i = p_over_rho2[i]
     ir_i = inv_rho[i]
     t_i = tensile[i]
-    fend = fluid_end(i, start, nbr, n_fluid)
-    for s0 in range(start[i], fend):  # the fluid entries: one branch-free (vector) loop
+    fe = fend[i]
+    for s0 in range(start[i], fe):  # the fluid entries: one branch-free (vector) loop
         s = np.uint64(s0)  # unsigned slots and indices: no negative-index wrap-around in the loop
         j = np.uint64(nbr[s])
         d = sub(xi, (x[j, 0], x[j, 1], x[j, 2]))
@@ -210,7 +210,7 @@ def _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, qpair, kind, mu, p_
         ax += cp * dx + cv * vx
         ay += cp * dy + cv * vy
         az += cp * dz + cv * vz
-    for s0 in range(fend, start[i + 1]):  # the wall entries: contact within r_c
+    for s0 in range(fe, start[i + 1]):  # the wall entries: contact within r_c
         j = np.uint64(nbr[np.uint64(s0)])
         d = sub(xi, (x[j, 0], x[j, 1], x[j, 2]))
         dx, dy, dz = d
@@ -264,11 +264,12 @@ def _wall_forces_of(i, x, n_fluid, start, nbr, contact, wall_contact, excl_start
 
 
 @njit(cache=True, parallel=True, fastmath=SUMS)
-def pair_forces(x, v, m, n_fluid, start, nbr, fpair, qpair, h, kind, mu, p_over_rho2, inv_rho, tensile, spacing,
+def pair_forces(x, v, m, n_fluid, start, nbr, fend, fpair, qpair, h, kind, mu, p_over_rho2, inv_rho, tensile, spacing,
                 contact, wall_contact, excl_start, excl_other, acc, fcontact, kcontact, fself):
     """Evaluate the pair forces (eqs. F4, F5, F8, C1, SC1) at the positions of the last
     :func:`continuity_rates`.
 
+    ``fend``: where each fluid particle's fluid entries end (:func:`~.neighbours.fluid_ends`).
     ``fpair``, ``qpair``: F_ij and q_ij of the continuity pass. ``tensile`` holds R_i of
     :func:`pressure_terms`; the artificial pressure uses W(Δ) at the fluid ``spacing`` Δ.
     ``contact`` = (r0, r_c, D_rep, D_att) of eq. C1; ``wall_contact`` = (d_c, k) of the wall
@@ -293,11 +294,11 @@ def pair_forces(x, v, m, n_fluid, start, nbr, fpair, qpair, h, kind, mu, p_over_
             break
     if tensile_on:
         for i in prange(n_fluid):
-            _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, qpair, kind, mu, p_over_rho2, inv_rho,
+            _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fend, fpair, qpair, kind, mu, p_over_rho2, inv_rho,
                              tensile, w_scale, eps2, contact, True, acc, fcontact, kcontact)
     else:  # no negative pressure anywhere (the usual case): the loop without the artificial pressure
         for i in prange(n_fluid):
-            _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fpair, qpair, kind, mu, p_over_rho2, inv_rho,
+            _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fend, fpair, qpair, kind, mu, p_over_rho2, inv_rho,
                              tensile, w_scale, eps2, contact, False, acc, fcontact, kcontact)
     for i in prange(n_fluid, n):
         _wall_forces_of(i, x, n_fluid, start, nbr, contact, wall_contact, excl_start, excl_other, acc, fcontact,

@@ -202,15 +202,20 @@ def _transpose(tmp, cap_start, start):
     return nbr
 
 
-@njit(cache=True, inline="always")
-def fluid_end(i, start, nbr, n_fluid):
-    """End of particle i's fluid entries in a list whose fluid particles are numbered 0 … n_fluid − 1
-    before the wall ones: slices are sorted ascending, so a slice holds its fluid neighbours first
-    and its wall ones last (a fluid particle has a few, found by a short backward scan)."""
-    e = start[i + 1]
-    while e > start[i] and nbr[np.uint64(e - 1)] >= n_fluid:
-        e -= 1
-    return e
+@njit(cache=True, parallel=True)
+def fluid_ends(start, nbr, n_fluid):
+    """End of each fluid particle's fluid entries, (n_fluid,) int64, in a list whose fluid particles
+    are numbered 0 … n_fluid − 1 before the wall ones: slices are sorted ascending, so fluid particle
+    i's fluid neighbours are ``nbr[start[i]:end[i]]`` and its few wall ones ``nbr[end[i]:start[i+1]]``
+    (found by a short backward scan). Built with the list; the pair loops run over the two parts
+    separately (docs/model.md D17)."""
+    end = np.empty(n_fluid, np.int64)
+    for i in prange(n_fluid):
+        e = start[i + 1]
+        while e > start[i] and nbr[np.uint64(e - 1)] >= n_fluid:
+            e -= 1
+        end[i] = e
+    return end
 
 
 @njit(cache=True)

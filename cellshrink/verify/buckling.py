@@ -170,7 +170,8 @@ def _self_contact(w: _Wall, s: _State) -> None:
         start, nbr, _ = build_neighbour_list(s.x, np.ones(n, np.uint8), 1e-3 * cut, 1e-3 * cut, cut)
         s.nlist, s.rebuilds = (start, nbr, s.x.copy()), s.rebuilds + 1
     empty = np.zeros(0)
-    pair_forces(s.x, s.v, s.m, 0, s.nlist[0], s.nlist[1], empty, empty, 1.0, 0, 0.0, empty, empty, empty, 1.0,
+    no_fluid = np.zeros(0, np.int64)  # where the fluid entries end, for no fluid particle
+    pair_forces(s.x, s.v, s.m, 0, s.nlist[0], s.nlist[1], no_fluid, empty, empty, 1.0, 0, 0.0, empty, empty, empty, 1.0,
                 (1e-9, 1.5e-9, 0.0, 0.0), w.contact, w.excl[0], w.excl[1], *s.scratch, s.kc, s.fself)
 
 

@@ -24,7 +24,7 @@ from cellshrink.physics.coupling import contact_force, contact_potential, contac
 from cellshrink.physics.fluid import summation_density
 from cellshrink.physics.interactions import continuity_rates, pair_forces, pressure_terms
 from cellshrink.physics.kernel import KERNEL_IDS, kernel_f, kernel_w
-from cellshrink.physics.neighbours import build_neighbour_list
+from cellshrink.physics.neighbours import build_neighbour_list, fluid_ends
 from cellshrink.physics.wall import (DASHPOT_BLOCKS, bond_energy, bond_force, bond_tangent_stiffness,
                                      dashpot_sweep_order, dashpot_workspace, implicit_dashpot, wall_bond_forces)
 
@@ -157,6 +157,12 @@ def _pair_buffers(nbr):
     return np.zeros(nbr.shape[0]), np.zeros(nbr.shape[0])
 
 
+def _continuity(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corrected, drho):
+    """The continuity pass with the list's fluid ends and fresh per-entry buffers."""
+    continuity_rates(x, v, m, rho, n_fluid, start, nbr, fluid_ends(start, nbr, n_fluid), h, kind, diffusion, corrected,
+                     drho, *_pair_buffers(nbr))
+
+
 def _forces(x, v, m, rho, n_fluid, start, nbr, h, kind, modulus=K_EOS, mu=0.0, clamp=False,
             r0=R0, rc=RC, d_rep=D_REP, d_att=D_ATT, tensile_eps=0.0):
     n = x.shape[0]
@@ -166,14 +172,15 @@ def _forces(x, v, m, rho, n_fluid, start, nbr, h, kind, modulus=K_EOS, mu=0.0, c
     # the engine's sequence: kernel factors from the continuity pass, per-particle pressure terms,
     # then the force pass
     fpair, qpair = _pair_buffers(nbr)
-    continuity_rates(x, v, m, rho, n_fluid, start, nbr, h, kind, 0.0, False, np.zeros(n), fpair, qpair)
+    fend = fluid_ends(start, nbr, n_fluid)
+    continuity_rates(x, v, m, rho, n_fluid, start, nbr, fend, h, kind, 0.0, False, np.zeros(n), fpair, qpair)
     pr = np.zeros(n_fluid)
     inv = np.zeros(n_fluid)
     tensile = np.zeros(n_fluid)
     pressure_terms(rho, n_fluid, RHO0, modulus, 0.0, clamp, 0.0, tensile_eps, pr, inv, tensile)
     n_wall = n - n_fluid
     no_exclusions = np.zeros(n_wall + 1, np.int64), np.zeros(0, np.int64)
-    pair_forces(x, v, m, n_fluid, start, nbr, fpair, qpair, h, kind, mu, pr, inv, tensile, h / 1.3,
+    pair_forces(x, v, m, n_fluid, start, nbr, fend, fpair, qpair, h, kind, mu, pr, inv, tensile, h / 1.3,
                 (r0, rc, d_rep, d_att), (0.0, 0.0), *no_exclusions, acc, fc, kc, np.zeros((n_wall, 3)))
     return acc, fc, kc
 
@@ -512,12 +519,12 @@ def test_continuity_rigid_motion(name, kind):
     rho = _density(x, m, n, start, nbr, h, kind)
     drho = np.zeros(n)
     v = np.tile([0.2, -0.1, 0.05], (n, 1))
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho, *_pair_buffers(nbr))
+    _continuity(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho)
     assert np.all(drho == 0.0)
     # rigid rotation v = ω × (x − c): zero to round-off
     omega = np.array([3e3, -1e3, 2e3])
     v = np.cross(omega, x - x.mean(axis=0))
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho, *_pair_buffers(nbr))
+    _continuity(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho)
     scale = np.abs(omega).max() * rho.max()
     assert np.all(np.abs(drho) <= 1e-11 * scale), np.abs(drho).max() / scale
 
@@ -532,7 +539,7 @@ def test_continuity_uniform_expansion(name, kind, jitter):
     c = x.mean(axis=0)
     v = eps * (x - c)
     drho = np.zeros(n)
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho, *_pair_buffers(nbr))
+    _continuity(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, drho)
     interior = np.all(np.abs(x - c) <= 5 * DELTA - 2.0 * h, axis=1)
     assert interior.sum() >= 8
     ratio = drho[interior] / (-3.0 * eps * rho[:n][interior])
@@ -552,11 +559,11 @@ def test_corrected_continuity_exact_for_linear_fields_up_to_the_boundary(name, k
     grad = rng.normal(size=(3, 3)) * 300.0
     v = (x - x.mean(axis=0)) @ grad.T + np.array([0.1, 0.2, -0.3])
     drho = np.zeros(n)
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, True, drho, *_pair_buffers(nbr))
+    _continuity(x, v, m, rho, n, start, nbr, h, kind, 0.0, True, drho)
     expected = -rho[:n] * np.trace(grad)
     np.testing.assert_allclose(drho, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
     standard = np.zeros(n)
-    continuity_rates(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, standard, *_pair_buffers(nbr))
+    _continuity(x, v, m, rho, n, start, nbr, h, kind, 0.0, False, standard)
     corner = np.argmax(np.linalg.norm(x - x.mean(axis=0), axis=1))
     assert abs(standard[corner] / expected[corner] - 1.0) > 0.15
 
@@ -572,14 +579,13 @@ def test_density_diffusion_conserves_volume_and_smooths(name, kind):
     rho[peak] = 1.05 * RHO0  # a density bump in the middle
     drho = np.zeros(n)
     coeff = 0.1 * h * math.sqrt(K_EOS / RHO0)
-    continuity_rates(x, np.zeros_like(x), m, rho, n, start, nbr, h, kind, coeff, False, drho, *_pair_buffers(nbr))
+    _continuity(x, np.zeros_like(x), m, rho, n, start, nbr, h, kind, coeff, False, drho)
     # Σ_i (m_i/ρ_i) dρ_i/dt = 0 (pairwise antisymmetric)
     vol_rate = np.sum(m / rho * drho)
     assert abs(vol_rate) <= 1e-12 * np.sum(m / rho * np.abs(drho))
     assert drho[peak] < 0.0  # the bump diffuses away
     # a uniform density gives no diffusion
-    continuity_rates(x, np.zeros_like(x), m, np.full(n, RHO0), n, start, nbr, h, kind, coeff, False, drho,
-                     *_pair_buffers(nbr))
+    _continuity(x, np.zeros_like(x), m, np.full(n, RHO0), n, start, nbr, h, kind, coeff, False, drho)
     assert np.all(drho == 0.0)
 
 
@@ -590,11 +596,11 @@ def test_shepard_keeps_uniform_density(name, kind):
     m = m * np.random.default_rng(3).uniform(0.8, 1.2, n)
     rho = np.full(n, 1013.0)
     out = np.zeros(n)
-    shepard_density(x, m, rho, n, start, nbr, h, kind, out)
+    shepard_density(x, m, rho, n, start, nbr, fluid_ends(start, nbr, n), h, kind, out)
     np.testing.assert_allclose(out, 1013.0, rtol=1e-13)  # also at the free boundary
     # for a non-uniform field it is a weighted mean: stays within the range of the field
     rho = RHO0 * (1.0 + 0.02 * np.random.default_rng(4).standard_normal(n))
-    shepard_density(x, m, rho, n, start, nbr, h, kind, out)
+    shepard_density(x, m, rho, n, start, nbr, fluid_ends(start, nbr, n), h, kind, out)
     assert out.min() >= rho.min() and out.max() <= rho.max()
 
 
@@ -637,15 +643,16 @@ def test_vector_pair_passes_thread_independent_and_match_plain_sums():
     x, v, m, rho, n_f, is_wall = _mixed_cloud()
     h = 1.3 * DELTA
     start, nbr = build_neighbour_list(x, is_wall, 2.0 * h, RC)[:2]
+    fend = fluid_ends(start, nbr, n_f)
     n = x.shape[0]
 
     def passes(kind, corrected):
         fpair, qpair = _pair_buffers(nbr)
         drho = np.zeros(n)
-        continuity_rates(x, v, m, rho, n_f, start, nbr, h, kind, 0.0, corrected, drho, fpair, qpair)
+        continuity_rates(x, v, m, rho, n_f, start, nbr, fend, h, kind, 0.0, corrected, drho, fpair, qpair)
         acc = _forces(x, v, m, rho, n_f, start, nbr, h, kind, mu=0.1, tensile_eps=0.2)
         out = np.zeros(n_f)
-        shepard_density(x, m, rho, n_f, start, nbr, h, kind, out)
+        shepard_density(x, m, rho, n_f, start, nbr, fend, h, kind, out)
         return (drho[:n_f], fpair, qpair, *acc, out)
 
     old = numba.get_num_threads()

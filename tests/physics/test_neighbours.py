@@ -269,29 +269,20 @@ def test_neighbour_stats():
     assert neighbour_stats(np.zeros(1, np.int64), np.zeros(0, np.uint8)) == (0.0, 0, 0.0, 0)
 
 
-def test_fluid_end_splits_each_slice_into_fluid_then_wall():
+def test_fluid_ends_split_each_slice_into_fluid_then_wall():
     """The pair passes loop over a fluid particle's fluid entries, then its wall entries
-    (docs/model.md D17): with the fluid numbered first, each sorted slice splits at fluid_end."""
+    (docs/model.md D17): with the fluid numbered first, each sorted slice splits at fluid_ends."""
     x, w = _sphere_cell(1500, 600, seed=5)
     order = np.argsort(w, kind="stable")  # fluid first, as in the engine
     x, w = x[order], w[order]
     n_fluid = int(np.count_nonzero(w == 0))
     start, nbr = build_neighbour_list(x, w, 0.2, 0.12)[:2]
-
-    @numba.njit
-    def ends(start, nbr, n_fluid):
-        out = np.empty(start.shape[0] - 1, np.int64)
-        for i in range(out.shape[0]):
-            out[i] = nb.fluid_end(i, start, nbr, n_fluid)
-        return out
-
-    got = ends(start, nbr, n_fluid)
+    got = nb.fluid_ends(start, nbr, n_fluid)
     expected = np.array([start[i] + np.count_nonzero(nbr[start[i]:start[i + 1]] < n_fluid)
-                         for i in range(len(x))])
+                         for i in range(n_fluid)])
     np.testing.assert_array_equal(got, expected)
     fluid_with_wall = [i for i in range(n_fluid) if got[i] < start[i + 1]]
     assert len(fluid_with_wall) > 50, "the cloud must have fluid particles with wall neighbours"
-    # a wall particle's slice may hold fluid entries too: fluid_end is only used for fluid rows,
-    # where everything before it is fluid and everything after it wall
+    # everything before the end is fluid and everything after it wall
     for i in fluid_with_wall:
         assert np.all(nbr[start[i]:got[i]] < n_fluid) and np.all(nbr[got[i]:start[i + 1]] >= n_fluid)

@@ -454,7 +454,7 @@ def test_neighbour_loop_equals_reference_loop(squashed):
     gives the same self-contact forces as the brute-force reference, bitwise per particle up to
     summation order, and adds them to the contact stiffness of the time-step limit."""
     from cellshrink.physics.interactions import pair_forces
-    from cellshrink.physics.neighbours import build_neighbour_list
+    from cellshrink.physics.neighbours import build_neighbour_list, fluid_ends
 
     x, n_fluid, n_wall, start, other = squashed
     d_c, k = A_REST, K_TEST
@@ -466,7 +466,8 @@ def test_neighbour_loop_equals_reference_loop(squashed):
     nl_start, nl = build_neighbour_list(x, is_wall, 1e-9, 1e-9, 1.05 * d_c)[:2]
     acc, fc, kc, fself = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros((n_wall, 3))
     zeros = np.zeros(n_fluid)
-    pair_forces(x, np.zeros((n, 3)), np.ones(n), n_fluid, nl_start, nl, np.zeros(nl.shape[0]), np.zeros(nl.shape[0]),
+    pair_forces(x, np.zeros((n, 3)), np.ones(n), n_fluid, nl_start, nl, fluid_ends(nl_start, nl, n_fluid),
+                np.zeros(nl.shape[0]), np.zeros(nl.shape[0]),
                 1e-9, 0, 0.0, zeros, np.ones(n_fluid), zeros, 1e-9, (1e-9, 1.5e-9, 0.0, 0.0), (d_c, k), start, other,
                 acc, fc, kc, fself)
     ref = _forces(x, n_fluid, n_wall, d_c, k, start, other)
