@@ -1,0 +1,59 @@
+"""The kernels are compiled without hardware gathers on x86-64 (docs/model.md D18), and a user's own
+choice of numba target is kept."""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import sys
+
+import pytest
+
+from cellshrink import compilation
+
+X86 = platform.machine().lower() in ("x86_64", "amd64")
+
+
+def test_user_target_is_kept(monkeypatch):
+    monkeypatch.setenv("NUMBA_CPU_NAME", "generic")
+    assert compilation.kernel_cpu_features() is None
+    monkeypatch.delenv("NUMBA_CPU_NAME")
+    monkeypatch.setenv("NUMBA_CPU_FEATURES", "+avx2")
+    assert compilation.kernel_cpu_features() is None
+
+
+@pytest.mark.skipif(not X86, reason="the prefer-no-gather tuning exists on x86-64 only")
+def test_features_are_the_host_ones_plus_no_gather(monkeypatch):
+    import llvmlite.binding as llvm
+
+    monkeypatch.delenv("NUMBA_CPU_NAME", raising=False)
+    monkeypatch.delenv("NUMBA_CPU_FEATURES", raising=False)
+    features = compilation.kernel_cpu_features()
+    assert features == llvm.get_host_cpu_features().flatten() + ",+prefer-no-gather"
+
+
+_ASM = """
+import numpy as np
+import numba.core.config as config
+from cellshrink.physics.fluid import shepard_density
+n = 64
+x = np.random.default_rng(1).random((n, 3))
+start = np.arange(0, 8 * n + 1, 8, dtype=np.int64)
+nbr = np.arange(8 * n, dtype=np.int64) % n
+out = np.empty(n)
+shepard_density(x, np.ones(n), np.ones(n), n, start, nbr, start[1:].copy(), 0.3, 0, out)
+asm = shepard_density.inspect_asm(shepard_density.signatures[0])
+print(config.CPU_FEATURES.endswith("+prefer-no-gather"), "gather" in asm, "sqrtpd" in asm)
+"""
+
+
+@pytest.mark.skipif(not X86, reason="the prefer-no-gather tuning exists on x86-64 only")
+def test_pair_loop_is_vectorised_without_hardware_gathers(tmp_path):
+    """Compiled afresh (its own cache folder): the Shepard pass's vector loop (packed square roots,
+    D17) loads its neighbours without the gather instruction."""
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES")}
+    env.update(NUMBA_CACHE_DIR=str(tmp_path), NUMBA_NUM_THREADS="1")
+    done = subprocess.run([sys.executable, "-c", _ASM], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["True", "False", "True"]
