@@ -5,7 +5,7 @@ volume from a different place in memory. LLVM may do those loads with the hardwa
 instruction or with ordinary loads put together in a register. On many Intel Xeons the hardware
 gather is slow (the microcode fix for the "Gather Data Sampling" flaw, 2023, makes it several
 times slower) and LLVM's cost model does not know it: measured on an Ice Lake server the three
-pair passes took 2.0–3.9× as long as with ordinary loads (docs/model.md D18). So, on x86-64, the
+pair passes took 3.4–3.9× as long as with ordinary loads (docs/model.md D18). So, on x86-64, the
 kernels are compiled with LLVM's ``prefer-no-gather`` tuning. On CPUs where LLVM already avoids
 gathers (AMD Zen 3) the code is the same.
 
@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 import platform
+import warnings
 
 NO_GATHER = "+prefer-no-gather"
 
@@ -39,13 +40,33 @@ def kernel_cpu_features() -> str | None:
 
 def configure_numba() -> str | None:
     """Set numba's target features in this process to :func:`kernel_cpu_features`; returns the
-    string set, or None if numba's own choice was left."""
+    string set, or None if numba's own choice was left. If numba's compiler was already set up for
+    another target (numba code ran before ``import cellshrink``), it cannot change: a RuntimeWarning
+    says so."""
     features = kernel_cpu_features()
     if features is None:
         return None
     from numba.core import config
 
+    if _compiler_features() not in (None, features):
+        warnings.warn("cellshrink: numba compiled code before cellshrink was imported, so its kernels keep numba's "
+                      "default target (with hardware gathers, slow on many Intel Xeons: docs/model.md D18); import "
+                      "cellshrink first", RuntimeWarning, stacklevel=3)
+        return None
     # numba re-reads its NUMBA_* environment before each compilation only when that environment
     # changed, so a value set here stays
     config.CPU_FEATURES = features
     return features
+
+
+def _compiler_features() -> str | None:
+    """The feature string of numba's CPU compiler if it has been set up in this process, else None
+    (it is set up on the first compilation and then keeps its target)."""
+    try:
+        from numba.core.registry import cpu_target
+
+        if "_toplevel_target_context" not in vars(cpu_target):
+            return None
+        return cpu_target.target_context.codegen()._tm_features
+    except (ImportError, AttributeError):  # another numba layout: nothing to compare with
+        return None

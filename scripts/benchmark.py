@@ -91,6 +91,29 @@ def run_case(subdivisions: int, threads: int, steps: int, warmup: int, repeat: i
     return out
 
 
+def machine() -> dict:
+    """What the figures were measured on: CPU model and the target numba compiled the kernels for."""
+    import llvmlite.binding as llvm
+    import numba
+
+    from cellshrink.compilation import NO_GATHER, kernel_cpu_features
+
+    model = ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            model = next((line.split(":", 1)[1].strip() for line in fh if line.startswith("model name")), "")
+    except OSError:
+        pass
+    if os.environ.get("NUMBA_CPU_NAME") or os.environ.get("NUMBA_CPU_FEATURES"):
+        target = "NUMBA_CPU_NAME/NUMBA_CPU_FEATURES as set by the user"
+    else:
+        features = kernel_cpu_features()
+        target = f"host features {NO_GATHER}" if features else "host features"
+    return {"cpus": os.cpu_count(), "cpu_model": model or platform.processor(), "llvm_cpu": llvm.get_host_cpu_name(),
+            "kernel_target": target, "numba": numba.__version__, "platform": platform.platform(),
+            "python": platform.python_version()}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cases", default=",".join(DEFAULT_CASES),
@@ -157,9 +180,7 @@ def main() -> int:
                 "time_ratio": ratio_t, "particle_ratio": ratio_n, "cost_per_particle_ratio": ratio_t / ratio_n}
             print(f"threads={thr}: N {a['n_particles']} -> {b['n_particles']} (x{ratio_n:.2f}): step time "
                   f"x{ratio_t:.2f}, cost per particle-step x{ratio_t / ratio_n:.2f}")
-    report = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
-                          "python": platform.python_version()},
-              "cases": rows, "scaling": scaling}
+    report = {"machine": machine(), "cases": rows, "scaling": scaling}
     tmp = args.output.with_name("." + args.output.name + ".tmp")
     tmp.write_text(json.dumps(report, indent=2))
     os.replace(tmp, args.output)

@@ -57,3 +57,28 @@ def test_pair_loop_is_vectorised_without_hardware_gathers(tmp_path):
     done = subprocess.run([sys.executable, "-c", _ASM], capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["True", "False", "True"]
+
+
+_LATE = """
+import warnings
+import numba
+@numba.njit
+def one(x):
+    return x + 1
+one(1)
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    import cellshrink
+import numba.core.config as config
+print(len([w for w in caught if "import cellshrink first" in str(w.message)]), config.CPU_FEATURES is None)
+"""
+
+
+@pytest.mark.skipif(not X86, reason="the prefer-no-gather tuning exists on x86-64 only")
+def test_warns_when_numba_compiled_before_the_import():
+    """numba's compiler keeps the target it was set up with: imported after other numba code ran,
+    cellshrink says so instead of silently running with the gathers."""
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES")}
+    done = subprocess.run([sys.executable, "-c", _LATE], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["1", "True"]
