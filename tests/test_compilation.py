@@ -82,3 +82,23 @@ def test_warns_when_numba_compiled_before_the_import():
     done = subprocess.run([sys.executable, "-c", _LATE], capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["1", "True"]
+
+
+def test_benchmark_records_the_kernel_target(monkeypatch):
+    """The benchmark's JSON says what the figures were measured on, the kernels' target included."""
+    import importlib.util
+
+    import llvmlite.binding as llvm
+
+    from clitools import ROOT
+
+    spec = importlib.util.spec_from_file_location("benchmark_script", ROOT / "scripts" / "benchmark.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    monkeypatch.delenv("NUMBA_CPU_NAME", raising=False)
+    monkeypatch.delenv("NUMBA_CPU_FEATURES", raising=False)
+    info = bench.machine()
+    assert info["llvm_cpu"] == llvm.get_host_cpu_name()
+    assert info["kernel_target"] == ("host features +prefer-no-gather" if X86 else "host features")
+    monkeypatch.setenv("NUMBA_CPU_NAME", "generic")
+    assert bench.machine()["kernel_target"] == "NUMBA_CPU_NAME/NUMBA_CPU_FEATURES as set by the user"
