@@ -26,10 +26,15 @@ import warnings
 NO_GATHER = "+prefer-no-gather"
 
 
+def user_chose_target() -> bool:
+    """True when ``NUMBA_CPU_NAME`` or ``NUMBA_CPU_FEATURES`` is set: numba's target is then the user's."""
+    return bool(os.environ.get("NUMBA_CPU_NAME") or os.environ.get("NUMBA_CPU_FEATURES"))
+
+
 def kernel_cpu_features() -> str | None:
     """The LLVM feature string the kernels are compiled with, or None to leave numba's own choice:
     the host's features plus :data:`NO_GATHER` on x86-64, unless the user chose the target."""
-    if os.environ.get("NUMBA_CPU_NAME") or os.environ.get("NUMBA_CPU_FEATURES"):
+    if user_chose_target():
         return None
     if platform.machine().lower() not in ("x86_64", "amd64"):
         return None

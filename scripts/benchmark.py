@@ -96,7 +96,7 @@ def machine() -> dict:
     import llvmlite.binding as llvm
     import numba
 
-    from cellshrink.compilation import NO_GATHER, kernel_cpu_features
+    from cellshrink.compilation import NO_GATHER, kernel_cpu_features, user_chose_target
 
     model = ""
     try:
@@ -104,11 +104,10 @@ def machine() -> dict:
             model = next((line.split(":", 1)[1].strip() for line in fh if line.startswith("model name")), "")
     except OSError:
         pass
-    if os.environ.get("NUMBA_CPU_NAME") or os.environ.get("NUMBA_CPU_FEATURES"):
+    if user_chose_target():
         target = "NUMBA_CPU_NAME/NUMBA_CPU_FEATURES as set by the user"
     else:
-        features = kernel_cpu_features()
-        target = f"host features {NO_GATHER}" if features else "host features"
+        target = f"host features {NO_GATHER}" if kernel_cpu_features() else "host features"
     return {"cpus": os.cpu_count(), "cpu_model": model or platform.processor(), "llvm_cpu": llvm.get_host_cpu_name(),
             "kernel_target": target, "numba": numba.__version__, "platform": platform.platform(),
             "python": platform.python_version()}
