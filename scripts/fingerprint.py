@@ -27,6 +27,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # this checkout's package, not an installed one
 
 RUNS = (  # (name, food, nominal, config sections)
     ("apple_1.0", "apple", 1.0, {}),
