@@ -1,7 +1,7 @@
 """What a config will run, before it runs: states, particle counts, Δt, time scales and cost.
 
-``cellshrink list`` and ``cellshrink validate`` print these; every number comes from the same
-functions the engine uses (:mod:`cellshrink.engine.timescales`, :mod:`cellshrink.engine.targets`).
+``cellshrink list`` and ``cellshrink validate`` print these; every state's numbers are those of its
+:class:`~cellshrink.engine.targets.ResolvedState`, the record the engine runs it from.
 """
 
 from __future__ import annotations
@@ -12,14 +12,14 @@ import math
 
 from . import theory
 from .config import RunConfig
-from .engine.targets import compressed
-from .params import CONTAINMENT_RATIO, NEAR_REST
+from .engine.targets import COMPRESSED
+from .params import CONTAINMENT_RATIO
 
 # γΔt/m_w of the implicit dashpot measured stable (the symmetric sweep ran clean up to 7.9; D11)
 DASHPOT_NUMBER_SAFE = 4.0
 
-# particle-steps per second of one numba thread at the default resolution, measured over whole
-# fresh apple states on the 2-core development machine (README, Performance): the cost estimate
+# the cost estimate's rate of one numba thread, particle-steps per second: a round, conservative
+# figure for the default resolution, not a measurement (docs/performance.md has measured rates)
 ONE_THREAD_RATE = 9e5
 
 
@@ -90,16 +90,6 @@ class PlanError(RuntimeError):
     """The config passed validation but the engine cannot lay its fresh state out."""
 
 
-COMPRESSED = "compressed (buckles)"  # the regime of a state whose wall is below its rest size
-
-
-def regime(stretch: float) -> str:
-    """Where a state's wall is, from λ = R/R_r of its spherical estimate (§11)."""
-    if stretch > 1.0 + NEAR_REST:
-        return "wall in tension"
-    return COMPRESSED if compressed(stretch) else "near rest"
-
-
 def rest_moisture(params) -> tuple[float, float]:
     """X_rest = 1/λ_fresh³ (volume), and the mass ratio at which the wall is back at rest: the fluid
     at zero pressure is less dense (ρ0 against ρ(P_T0)) and fills less of the cell (its gap to the
@@ -116,31 +106,22 @@ def rest_moisture(params) -> tuple[float, float]:
 def state_plans(run_config: RunConfig, dt: float | None = None) -> list[StatePlan]:
     """The sweep's states with their time scales, regime, contact r0 and (given the fresh Δt) a step
     estimate."""
-    from .engine.layout import fluid_coarsening
-    from .engine.targets import spherical_estimate_radius, state_targets
-    from .engine.timescales import transfer_time, window_length
     from .sweep.cases import expand_states
 
     p = run_config.params
     d = p.derived
     out = []
     for case in expand_states(run_config):
-        targets = state_targets(p, case.nominal)
-        window = window_length(p, targets)
-        steps = min(p.steady.max_steps, int(estimated_sim_time(p.steady, window) / dt)) if dt else 0
-        radius = spherical_estimate_radius(p, targets)
-        stretch = targets.stretch
-        coarsening = fluid_coarsening(p, radius, d.rest_radius * targets.contraction)
-        spacing = d.spacing * radius / d.radius * coarsening
+        t = case.state
+        steps = min(p.steady.max_steps, int(estimated_sim_time(p.steady, t.window) / dt)) if dt else 0
         # a buckled wall keeps its bonds at about their rest length: the longest bond never shrinks
         # with the cell below max(λ, 1) × the longest rest bond
-        r0_wall = CONTAINMENT_RATIO * max(stretch, 1.0) * d.wall_bond_max / d.stretch_fresh * targets.contraction
-        r0 = p.contact.r0_factor * spacing
+        r0_wall = CONTAINMENT_RATIO * max(t.stretch, 1.0) * d.wall_bond_max / d.stretch_fresh * t.contraction
+        r0 = p.contact.r0_factor * t.spacing
         follows = p.contact.r0_follows_wall and r0_wall > r0
-        out.append(StatePlan(case.index, case.nominal, case.turgor_target_pa, case.start, case.folder,
-                             transfer_time(p, targets), window, steps, regime(stretch), stretch, spacing,
-                             max(r0, r0_wall) if follows else r0, follows, coarsening,
-                             window < window_length(p, targets, in_place=False)))
+        out.append(StatePlan(case.index, case.nominal, t.turgor, t.start, case.folder, t.tau_eff, t.window, steps,
+                             t.regime, t.stretch, t.spacing, max(r0, r0_wall) if follows else r0, follows,
+                             t.fluid_coarsening, t.short_window))
     return out
 
 
@@ -150,8 +131,11 @@ def plan_config(run_config: RunConfig) -> ConfigPlan:
 
     p = run_config.params
     d = p.derived
+    from .sweep.cases import expand_states
+
+    resolved = next((c.state for c in expand_states(run_config) if c.nominal == 1.0), None)
     try:
-        fresh = new_state(p, 1.0)
+        fresh = new_state(p, 1.0, resolved=resolved)
     except Exception as err:
         raise PlanError(f"the fresh state cannot be set up: {err}") from None
     states = state_plans(run_config, fresh.dt)

@@ -8,7 +8,6 @@ from typing import List, Optional
 
 import typer
 
-from ..engine.targets import below_rest
 from .common import ConfigArg, SetOpt, app, error, load
 
 JsonOpt = typer.Option(False, "--json", help="Print JSON (one object) instead of text.")
@@ -86,17 +85,18 @@ def _print_plan(config: Path, run_config, plan) -> None:
              "estimates (side by side);")
         echo("                    " + (", ".join(f"{x:g}" for x in path) + " (buckled) each from the steady particles "
              "of the state before it, in order" if path else "no state buckles: every state starts from its estimate"))
-    if p.numerics.density_correction == "shepard_above_rest":
-        from ..plan import COMPRESSED
+    from ..sweep.cases import expand_states
 
-        off = [s.nominal for s in plan.states if s.regime == COMPRESSED]
-        on = [s.nominal for s in plan.states if s.regime != COMPRESSED]
+    states = [case.state for case in expand_states(run_config)]
+    if p.numerics.density_correction == "shepard_above_rest":
+        off = [s.nominal for s in states if not s.shepard]
+        on = [s.nominal for s in states if s.shepard]
         echo("  density           shepard_above_rest: Shepard re-normalisation at X/X0 = "
              + (", ".join(f"{x:g}" for x in on) or "none of the states") + "; none in the buckled states"
              + (" " + ", ".join(f"{x:g}" for x in off) if off else " (there are none)"))
     p_a = p.derived.background_pressure
     if p_a > 0.0:
-        below = [s.nominal for s in plan.states if below_rest(s.stretch_estimate)]
+        below = [s.nominal for s in states if s.ambient > 0.0]
         source = ("numerics.background_pressure_pa" if p.numerics.background_pressure_pa else
                   f"{p.numerics.background_pressure_ratio:g} x the wall's buckling pressure {p.derived.buckling_pressure:.4g} Pa")
         echo(f"  ambient pressure  {p_a:.4g} Pa ({source}) in the fluid and on the outside of the wall below its rest size "

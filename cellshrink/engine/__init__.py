@@ -1,6 +1,6 @@
 """The cell engine: lay a dryness state out, step it to a steady state, measure it.
 
-Modules, in the order a run uses them: :mod:`.targets` (what a state is driven to),
+Modules, in the order a run uses them: :mod:`.targets` (a state resolved once: its targets, start, options, time scales),
 :mod:`.layout` (particles at the start), :mod:`.state` (all arrays of a run, checkpoints,
 snapshots), :mod:`.rhs` (neighbour list, density rate, forces), :mod:`.timestep` (Δt),
 :mod:`.timescales` (transfer and window times), :mod:`.integrator` (kick–drift–kick, transfer,
@@ -13,9 +13,9 @@ from .integrator import new_state, restore_state, step
 from .layout import fluid_particle_count
 from .loop import StateResult, run_state
 from .state import CellState, SimulationError, Snapshot
-from .targets import StateTargets, start_mode, state_targets
+from .targets import ResolvedState, resolve_state
 
 __all__ = ["Callback", "Checkpoint", "Dump", "Progress", "Run", "Stop", "Threads", "density_hooks", "new_state",
            "restore_state", "step",
            "fluid_particle_count", "StateResult", "run_state", "CellState", "SimulationError", "Snapshot",
-           "StateTargets", "start_mode", "state_targets"]
+           "ResolvedState", "resolve_state"]

@@ -29,7 +29,6 @@ from ..physics.intersection import wall_self_intersections
 from ..physics.transfer import fluid_mass
 from .measure import interior_indices
 from .state import CellState, Snapshot
-from .targets import buckles
 
 
 @dataclass
@@ -138,9 +137,9 @@ class ShepardReinit(Callback):
 def shepard_applies(s: CellState) -> bool:
     """Whether the state re-normalises its density (eq. F6): always with ``"shepard"``; with
     ``"shepard_above_rest"`` only where its spherical estimate is not a compressed sphere (below the
-    wall's rest size the fluid is under tension, and the re-normalised fluid opens cavities, §11.3)."""
-    correction = s.params.numerics.density_correction
-    return correction == "shepard" or (correction == "shepard_above_rest" and not buckles(s.params, s.targets.nominal))
+    wall's rest size the fluid is under tension, and the re-normalised fluid opens cavities, §11.3):
+    resolved with the state (:attr:`~.targets.ResolvedState.shepard`)."""
+    return s.targets.shepard
 
 
 def density_hooks(s: CellState) -> list:
@@ -249,9 +248,10 @@ class SteadyState(Callback):
 
     def __init__(self, s: CellState, window: float):
         self.steady = s.params.steady
+        self.tol = s.targets.tolerances
         self.turgor_target = s.targets.turgor
         self.turgor_mode = s.targets.mode == "turgor"
-        self.p_ref = s.targets.pressure_scale
+        self.p_ref = self.tol.pressure_scale
         self.window = window
         self.parts_per_window = int(self.steady.tests_per_window)
         self.part = window / self.parts_per_window
@@ -296,9 +296,10 @@ class SteadyState(Callback):
             "target": abs(p2 - self.turgor_target) / self.p_ref if self.turgor_mode else 0.0,
             "v_rms": u2,
         }
-        ok = (changes["mass"] < st.tol_mass and changes["volume"] < st.tol_volume
-              and changes["pressure"] < st.tol_pressure and changes["target"] < st.tol_target
-              and changes["v_rms"] < st.v_rms_tol_m_s)
+        tol = self.tol
+        ok = (changes["mass"] < tol.mass and changes["volume"] < tol.volume
+              and changes["pressure"] < tol.pressure and changes["target"] < tol.target
+              and changes["v_rms"] < tol.v_rms)
         return ok, changes
 
     def window_turgor(self) -> float:

@@ -16,34 +16,36 @@ from ..physics.wall import dashpot_workspace, implicit_dashpot
 from . import rhs
 from .layout import lay_out, lay_out_from
 from .state import CellState
-from .targets import spherical_estimate_radius, start_pressure, state_targets
-from .timescales import moisture_time, transfer_time
+from .targets import ResolvedState, resolve_state
 from .timestep import count_limiter, set_dt
 
 Hook = Callable[[CellState], None]
 
 
-def new_state(params: ModelParams, nominal: float, start: str | None = None, previous: dict | None = None) -> CellState:
+def new_state(params: ModelParams, nominal: float, start: str | None = None, previous: dict | None = None,
+              resolved: ResolvedState | None = None) -> CellState:
     """The state with nominal moisture ``nominal`` laid out (§3) and its first forces evaluated.
 
-    With ``start = "previous"`` (the drying path, §11.7) the particles are those of ``previous``
-    (the steady particles of the state before, :meth:`CellState.particles`, as many as that state
-    had); the transfer law then takes the fluid to this state's target, as drying would.
+    ``resolved`` is the state as the sweep resolved it (:func:`~.targets.resolve_state`; resolved
+    here from ``nominal`` and ``start`` when not given). With ``start = "previous"`` (the drying
+    path, §11.7) the particles are those of ``previous`` (the steady particles of the state before,
+    :meth:`CellState.particles`, as many as that state had); the transfer law then takes the fluid
+    to this state's target, as drying would.
     """
     params.validate()
-    targets = state_targets(params, nominal, start)
+    targets = resolved if resolved is not None else resolve_state(params, nominal, start)
+    if targets.nominal != nominal or (start is not None and targets.start != start):
+        raise ValueError(f"state {nominal:g}: the resolved state is that of {targets.nominal:g}, start {targets.start}")
     if targets.start == "previous":
         if previous is None:
             raise ValueError(f"state {nominal:g}: drying.start = previous needs the particles of the state before it")
         s = CellState(params, targets, lay_out_from(params, targets.contraction, previous))
         s.load_particles(previous)
     else:
-        fresh = targets.start == "fresh"
-        radius = params.derived.radius if fresh else spherical_estimate_radius(params, targets)
-        pressure = params.cell.turgor_fresh_pa if fresh else start_pressure(params, targets)
-        s = CellState(params, targets, lay_out(params, targets.contraction, radius, pressure))
-    s.tau_eff = transfer_time(params, targets)
-    s.tau_moisture = moisture_time(params)
+        s = CellState(params, targets, lay_out(params, targets.contraction, targets.layout_radius,
+                                               targets.layout_pressure))
+    s.tau_eff = targets.tau_eff
+    s.tau_moisture = targets.tau_moisture
     rhs.rebuild(s)
     rhs.continuity(s)
     rhs.evaluate(s)
@@ -51,14 +53,16 @@ def new_state(params: ModelParams, nominal: float, start: str | None = None, pre
     return s
 
 
-def restore_state(params: ModelParams, data: dict) -> CellState:
+def restore_state(params: ModelParams, data: dict, resolved: ResolvedState | None = None) -> CellState:
     """A state from :meth:`CellState.checkpoint` output. The neighbour list is rebuilt from the
     stored reference positions, so stepping on gives the same numbers as the original run."""
     start = str(data["start"])
     # a drying-path state takes its layout (the particle count) from the checkpoint's own particles;
     # every array is then overwritten
     previous = {name: data[name] for name in CellState.PARTICLES} if start == "previous" else None
-    s = new_state(params, float(data["nominal"]), start=start, previous=previous)
+    if resolved is not None and resolved.start != start:
+        resolved = None  # a checkpoint of another start rule: its own start holds
+    s = new_state(params, float(data["nominal"]), start=start, previous=previous, resolved=resolved)
     s.load(data)
     s.rebuilds -= 1  # build_list counts the rebuild below
     rhs.build_list(s)

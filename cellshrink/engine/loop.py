@@ -22,7 +22,7 @@ from .callbacks import (Callback, EscapeCheck, History, Run, ShepardReinit, Stea
 from .integrator import new_state, restore_state, step
 from .measure import measure
 from .state import LIMITERS, CellState, Snapshot
-from .timescales import window_length
+from .targets import ResolvedState
 
 HISTORY_EVERY = 20  # steps between samples of StateResult.history
 
@@ -54,17 +54,19 @@ def engine_callbacks(s: CellState, window: float) -> list[Callback]:
 
 def run_state(params: ModelParams, nominal: float, *, start: str | None = None, previous: dict | None = None,
               callbacks: Iterable[Callback] = (), resume: dict | None = None,
-              max_steps: int | None = None) -> StateResult:
+              max_steps: int | None = None, resolved: ResolvedState | None = None) -> StateResult:
     """Run one dryness state to its steady state.
 
     ``callbacks`` (progress, dumps, checkpoints, stop requests: see :mod:`.callbacks`) run beside
     the engine's own; ``resume`` continues from checkpoint arrays; ``previous`` holds the particles
     a drying-path state starts from (``start = "previous"``); ``max_steps`` overrides
-    ``steady.max_steps``. Raises :class:`~.state.SimulationError` when the state fails.
+    ``steady.max_steps``; ``resolved`` is the state as the sweep resolved it. Raises
+    :class:`~.state.SimulationError` when the state fails.
     """
     params.validate()
-    s = restore_state(params, resume) if resume is not None else new_state(params, nominal, start, previous)
-    run = Run(s, window_length(params, s.targets))
+    s = (restore_state(params, resume, resolved) if resume is not None
+         else new_state(params, nominal, start, previous, resolved))
+    run = Run(s, s.targets.window)
     own = engine_callbacks(s, run.window)
     chain = sorted([*own, *callbacks], key=lambda cb: cb.order)
     if resume is not None:

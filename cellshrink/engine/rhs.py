@@ -19,7 +19,6 @@ from ..physics.neighbours import build_neighbour_list, fluid_ends, max_displacem
 from ..physics.bending import bending_forces
 from ..physics.wall import longest_bond, mesh_measures, wall_bond_forces
 from ..params import CONTAINMENT_RATIO
-from .layout import contact_design_pressure
 from .state import CellState
 
 # a rebuild is forced when the volume-based smoothing length drifts by more than this (§8)
@@ -54,8 +53,7 @@ def set_contact(s: CellState) -> None:
     if c.r0_follows_wall:
         s.r0 = max(s.r0, CONTAINMENT_RATIO * longest_bond(s.x, s.n_fluid, s.bonds))
     s.rc = c.rc_factor * s.r0
-    design = contact_design_pressure(p, s.background > 0.0)
-    s.d_rep = theory.contact_repulsion_strength(design, area / s.n_wall, spacing, c.standoff,
+    s.d_rep = theory.contact_repulsion_strength(s.targets.contact_design, area / s.n_wall, spacing, c.standoff,
                                                 c.rc_factor, c.attraction_ratio, s.r0)
     s.d_att = c.attraction_ratio * s.d_rep
     s.skin = p.numerics.neighbour_skin * spacing

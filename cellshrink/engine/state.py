@@ -19,7 +19,7 @@ from ..physics.bending import bending_workspace
 from ..physics.kernel import KERNEL_IDS
 from ..physics.transfer import fluid_mass
 from .layout import Layout
-from .targets import StateTargets, below_rest
+from .targets import ResolvedState
 
 LIMITERS = ("acoustic", "viscous", "force", "spring", "contact", "dashpot")
 
@@ -51,14 +51,6 @@ class SimulationError(RuntimeError):
         self.snapshot = snapshot
 
 
-def ambient_pressure(params: ModelParams, targets: StateTargets) -> float:
-    """The ambient pressure p_a of the state (eq. A1, docs/model.md D13): the configured one
-    (``Derived.background_pressure``) where the state's spherical estimate is below the wall's rest
-    size (the wall law gives a negative turgor there and the fluid would be under tension), 0 above
-    it, where the fluid is in compression anyway and every state runs as verified without it."""
-    return params.derived.background_pressure if below_rest(targets.stretch) else 0.0
-
-
 class CellState:
     """All mutable data of one cell run, allocated from a :class:`~.layout.Layout`."""
 
@@ -69,7 +61,7 @@ class CellState:
                "volume", "wall_area", "mass_delivered", "mass_initial", "rebuilds", "pair_evaluations",
                "v_max", "a_max", "v_rms", "kinetic_energy", "bending_energy")
 
-    def __init__(self, params: ModelParams, targets: StateTargets, layout: Layout):
+    def __init__(self, params: ModelParams, targets: ResolvedState, layout: Layout):
         self.params = params
         self.targets = targets
         self.wall_damping = params.derived.wall_damping  # γ per bond at this resolution (D9)
@@ -98,7 +90,9 @@ class CellState:
         self.kt_wall = np.zeros(n_w)
         self.fself = np.zeros((n_w, 3))
         self.fambient = np.zeros((n_w, 3))  # the outside pressure's load (eq. A1), zero when p_a = 0
-        self.background = ambient_pressure(params, targets)
+        # the ambient pressure p_a (eq. A1, D13): the configured one where the state's spherical estimate
+        # is below the wall's rest size (the fluid would be under tension there), 0 above it
+        self.background = targets.ambient
         self.kbend = np.zeros(n_w)
         self.hinge_work = bending_workspace(self.hinges.shape[0] if self.bending else 0)
         self.bending_energy = 0.0

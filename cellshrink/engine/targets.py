@@ -1,7 +1,9 @@
-"""What a dryness state is driven to (docs/model.md §7) and where it starts (§3).
+"""A dryness state resolved once (docs/model.md §3, §7, §8): what it is driven to, where it starts,
+which options act on it, its time scales and its steady-state tolerances.
 
-Pure functions of the parameters and the state's nominal moisture X_n: the sweep, the engine
-and ``cellshrink validate`` all ask these, so each rule is written once.
+:func:`resolve_state` is the one place where the rules that make a state are applied; the engine,
+the sweep, ``cellshrink list``/``validate`` and ``merge`` read the frozen :class:`ResolvedState`
+it returns instead of working any of it out again.
 """
 
 from __future__ import annotations
@@ -10,12 +12,75 @@ import math
 from dataclasses import dataclass
 
 from .. import theory
-from ..params import ModelParams
-from .layout import below_rest, compressed, fluid_coarsening, fluid_particle_count  # noqa: F401 (re-exported)
+from ..params import NEAR_REST, ModelParams
+from .layout import below_rest, compressed, contact_design_pressure, fluid_coarsening, fluid_particle_count
+from .timescales import moisture_time, transfer_time, window_length
 
 # fresh: the fresh layout; estimate: the state's own spherical estimate; previous: the steady
 # particles of the state before it in the sweep (the drying path, §11.7)
 START_MODES = ("fresh", "estimate", "previous")
+
+COMPRESSED = "compressed (buckles)"  # the regime of a state whose wall is below its rest size
+
+
+def regime(stretch: float) -> str:
+    """Where a state's wall is, from λ = R/R_r of its spherical estimate (§11)."""
+    if stretch > 1.0 + NEAR_REST:
+        return "wall in tension"
+    return COMPRESSED if compressed(stretch) else "near rest"
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """What the steady-state test of §8 compares a state's two trailing windows against."""
+
+    mass: float  # relative change of the fluid mass
+    volume: float  # relative change of the enclosed volume
+    pressure: float  # change of the turgor over pressure_scale
+    target: float  # distance of the turgor from its target over pressure_scale (turgor mode)
+    v_rms: float  # m/s, the window's root-mean-square speed
+    pressure_scale: float  # Pa: |P_n| in turgor mode, else the estimate where positive; at least 0.05 P_T0
+
+
+@dataclass(frozen=True)
+class ResolvedState:
+    """One dryness state, resolved from the parameters and its nominal moisture X_n."""
+
+    nominal: float  # X_n
+    mode: str  # drying.mode: "moisture" or "turgor"
+    start: str  # where its particles come from: "fresh", "estimate" or "previous" (START_MODES)
+    turgor: float  # P_n (turgor mode; P_T0 for the fresh state); NaN for a dried state in moisture mode
+    mass: float  # moisture-mode target fluid mass (NaN in turgor mode)
+    contraction: float  # the rest-length factor s(X) of the wall (§5)
+    rest_radius: float  # R_r · s(X)
+    estimate_radius: float  # radius of the spherical estimate (§7)
+    stretch: float  # λ = estimate_radius / rest_radius
+    regime: str  # wall in tension | near rest | compressed (buckles)
+    below_rest: bool  # λ < 1: the ambient pressure acts (D13)
+    compressed: bool  # λ < 1 − NEAR_REST: the wall buckles
+    pressure_estimate: float  # the wall law's turgor at the estimate (§7, §11.2)
+    fluid_coarsening: float  # the fluid lattice at the estimate, over the fresh one shrunk with the cell (§11.8)
+    spacing: float  # the fluid spacing Δ of a layout at the estimate
+    layout_radius: float  # the wall's radius when laid out: D0/2 (fresh), the estimate; NaN (previous)
+    layout_pressure: float  # the fluid pressure it is laid out at (§3); NaN (previous)
+    ambient: float  # p_a in the fluid and outside the wall (eq. A1, D13); 0 above rest
+    contact_design: float  # the pressure the contact's D_rep is designed for (eq. C3, D14)
+    shepard: bool  # the Shepard re-normalisation (eq. F6) runs in this state
+    tau_eff: float  # the transfer time: τ/a (turgor mode) or τ_m (moisture mode)
+    tau_moisture: float  # τ_m of eq. T2
+    settles_in_place: bool  # at its target mass from its layout and not buckling (D15)
+    window: float  # the steady-state test's window (§8, D15)
+    full_window: float  # the window without the D15 shortening
+    tolerances: Tolerances
+
+    @property
+    def pressure_scale(self) -> float:
+        return self.tolerances.pressure_scale
+
+    @property
+    def short_window(self) -> bool:
+        """Judged over steady.sphere_window × the whole window (D15), shorter than it."""
+        return self.window < self.full_window
 
 
 def turgor_target(p: ModelParams, nominal: float) -> float:
@@ -33,26 +98,6 @@ def contraction_factor(p: ModelParams, nominal: float) -> float:
     return 1.0
 
 
-@dataclass
-class StateTargets:
-    """What a state is driven to (§7)."""
-
-    nominal: float
-    mode: str
-    turgor: float  # P_n (turgor mode); NaN for a dried state in moisture mode
-    mass: float  # moisture-mode target (NaN in turgor mode)
-    contraction: float  # s(X)
-    start: str
-    pressure_estimate: float  # the turgor the wall law predicts at the spherical estimate (§7, §11.2)
-    stretch: float = math.nan  # λ = R/R_r of the spherical estimate against the wall's rest radius (§11)
-
-    @property
-    def pressure_scale(self) -> float:
-        """What the pressure changes of the steady-state test are relative to: |P_n| in turgor
-        mode, else the estimate where positive; never below 5 % of P_T0 (set by :func:`state_targets`)."""
-        return self._pressure_scale
-
-
 def fresh_layout_mass(params: ModelParams) -> float:
     """Fluid mass of the fresh layout, ρ0(1 + P_T0/K)Δ³·N_f (moisture-mode reference, §7)."""
     f = params.fluid
@@ -60,40 +105,54 @@ def fresh_layout_mass(params: ModelParams) -> float:
     return rho * params.derived.spacing**3 * fluid_particle_count(params)
 
 
-def state_targets(params: ModelParams, nominal: float, start: str | None = None) -> StateTargets:
-    """The targets of the state with nominal moisture ``nominal``; ``start`` overrides the start rule."""
+def resolve_state(params: ModelParams, nominal: float, start: str | None = None) -> ResolvedState:
+    """The state with nominal moisture ``nominal``, resolved; ``start`` overrides the start rule."""
     if not (0.0 < nominal <= 1.0) or not math.isfinite(nominal):
         raise ValueError(f"state: nominal moisture must be in (0, 1], got {nominal!r}")
     if start is not None and start not in START_MODES:
         raise ValueError(f"drying.start: {start!r} is not one of {', '.join(START_MODES)}")
-    mode = params.drying.mode
-    mass = nominal * fresh_layout_mass(params) if mode == "moisture" else math.nan
-    turgor = turgor_target(params, nominal)
-    t = StateTargets(nominal, mode, turgor, mass, contraction_factor(params, nominal), start or "", math.nan)
-    c = params.cell
-    rest = params.derived.rest_radius * t.contraction
-    stretch = spherical_estimate_radius(params, t) / rest
-    t.stretch = stretch
-    t.pressure_estimate = theory.wall_pressure(stretch, c.wall_shear_modulus_pa, c.wall_thickness_m, rest)
-    if not start:
-        t.start = _start_rule(params, nominal, stretch)
+    p, c, d = params, params.cell, params.derived
+    mode = p.drying.mode
+    mass = nominal * fresh_layout_mass(p) if mode == "moisture" else math.nan
+    turgor = turgor_target(p, nominal)
+    contraction = contraction_factor(p, nominal)
+    rest = d.rest_radius * contraction
+    radius = _estimate_radius(p, mode, nominal, turgor, rest)
+    stretch = radius / rest
+    estimate = theory.wall_pressure(stretch, c.wall_shear_modulus_pa, c.wall_thickness_m, rest)
+    start = start or _start_rule(p, nominal, stretch)
+    below = below_rest(stretch)
+    ambient = d.background_pressure if below else 0.0
+    coarsening = fluid_coarsening(p, radius, rest)
+    tau = transfer_time(p, mode, radius, rest)
+    in_place = _settles_in_place(mode, start, nominal, stretch)
     # below the wall's rest size the unbuckled estimate (a compressed sphere) says nothing of the
     # turgor of the buckled cell, whose scale is the buckling pressure: the floor applies
-    scale = abs(turgor) if mode == "turgor" else max(t.pressure_estimate, 0.0)
-    t._pressure_scale = max(scale, 0.05 * c.turgor_fresh_pa)
-    return t
+    scale = max(abs(turgor) if mode == "turgor" else max(estimate, 0.0), 0.05 * c.turgor_fresh_pa)
+    s = p.steady
+    correction = p.numerics.density_correction
+    return ResolvedState(
+        nominal=nominal, mode=mode, start=start, turgor=turgor, mass=mass, contraction=contraction,
+        rest_radius=rest, estimate_radius=radius, stretch=stretch, regime=regime(stretch), below_rest=below,
+        compressed=compressed(stretch), pressure_estimate=estimate, fluid_coarsening=coarsening,
+        spacing=d.spacing * radius / d.radius * coarsening,
+        layout_radius={"fresh": d.radius, "estimate": radius}.get(start, math.nan),
+        layout_pressure=_layout_pressure(p, start, mode, turgor, estimate),
+        ambient=ambient, contact_design=contact_design_pressure(p, ambient > 0.0),
+        shepard=correction == "shepard" or (correction == "shepard_above_rest" and not compressed(stretch)),
+        tau_eff=tau, tau_moisture=moisture_time(p), settles_in_place=in_place,
+        window=window_length(p, tau, in_place), full_window=window_length(p, tau, False),
+        tolerances=Tolerances(s.tol_mass, s.tol_volume, s.tol_pressure, s.tol_target, s.v_rms_tol_m_s, scale),
+    )
 
 
-def spherical_estimate_radius(params: ModelParams, targets: StateTargets) -> float:
+def _estimate_radius(p: ModelParams, mode: str, nominal: float, turgor: float, rest: float) -> float:
     """Radius of the state's spherical estimate (§7): where the wall law holds the turgor target
     (turgor mode), or, in moisture mode, where the laid-out fluid holds exactly the target mass."""
-    c = params.cell
-    d = params.derived
-    rest = d.rest_radius * targets.contraction
-    if targets.mode == "moisture":
-        return moisture_estimate_radius(params, targets.nominal, rest)
-    lam = theory.solve_stretch_at_pressure(targets.turgor, c.wall_shear_modulus_pa, c.wall_thickness_m, rest)
-    return lam * rest
+    if mode == "moisture":
+        return moisture_estimate_radius(p, nominal, rest)
+    c = p.cell
+    return theory.solve_stretch_at_pressure(turgor, c.wall_shear_modulus_pa, c.wall_thickness_m, rest) * rest
 
 
 def moisture_estimate_radius(params: ModelParams, nominal: float, rest: float, iterations: int = 4) -> float:
@@ -119,28 +178,23 @@ def moisture_estimate_radius(params: ModelParams, nominal: float, rest: float, i
     return radius
 
 
-def start_pressure(params: ModelParams, targets: StateTargets) -> float:
+def _layout_pressure(p: ModelParams, start: str, mode: str, turgor: float, estimate: float) -> float:
     """The fluid pressure a state is laid out at (§3): P_T0 for the fresh layout; the turgor target
     in turgor mode; the wall law's pressure at the estimate in moisture mode, but not below zero
-    (a compressed wall's tension is left to develop from a fluid at rest)."""
-    if targets.start == "fresh":
-        return params.cell.turgor_fresh_pa
-    if targets.mode == "turgor":
-        return targets.turgor
-    return max(targets.pressure_estimate, 0.0)
+    (a compressed wall's tension is left to develop from a fluid at rest). NaN on the drying path."""
+    if start == "fresh":
+        return p.cell.turgor_fresh_pa
+    if start == "previous":
+        return math.nan
+    return turgor if mode == "turgor" else max(estimate, 0.0)
 
 
-def settles_in_place(targets: StateTargets) -> bool:
+def _settles_in_place(mode: str, start: str, nominal: float, stretch: float) -> bool:
     """A moisture-mode state laid out holding its target mass (the fresh state, or a dried one at its
     spherical estimate) whose estimate is not a compressed sphere: no water moves and the wall does
     not buckle, so what the steady-state test waits for is the settling of a sphere (§8, D15)."""
-    laid_out_at_target = targets.start == "estimate" or (targets.start == "fresh" and targets.nominal == 1.0)
-    return targets.mode == "moisture" and laid_out_at_target and not compressed(targets.stretch)
-
-
-def buckles(params: ModelParams, nominal: float) -> bool:
-    """The state's spherical estimate is a compressed sphere: its wall buckles (§11)."""
-    return compressed(state_targets(params, nominal, "estimate").stretch)
+    laid_out_at_target = start == "estimate" or (start == "fresh" and nominal == 1.0)
+    return mode == "moisture" and laid_out_at_target and not compressed(stretch)
 
 
 def _start_rule(p: ModelParams, nominal: float, stretch: float) -> str:
@@ -153,8 +207,3 @@ def _start_rule(p: ModelParams, nominal: float, stretch: float) -> str:
     if p.drying.start == "path_below_rest":
         return "previous" if compressed(stretch) else "estimate"
     return p.drying.start
-
-
-def start_mode(p: ModelParams, nominal: float) -> str:
-    """Where the state with nominal moisture ``nominal`` starts (:func:`_start_rule`)."""
-    return state_targets(p, nominal).start

@@ -231,7 +231,7 @@ def _simulate(run_config: RunConfig, case: StateCase, folder: StateFolder, diges
 
     try:
         return run_state(run_config.params, case.nominal, previous=previous if resume is None else None,
-                         callbacks=callbacks, resume=resume), None
+                         callbacks=callbacks, resume=resume, resolved=case.state), None
     except SimulationError as err:
         history.write()  # how it went wrong
         if err.snapshot is not None:

@@ -10,21 +10,31 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
+from functools import lru_cache
 
 from ..config import RunConfig, config_hash
-from ..engine.targets import buckles, start_mode, turgor_target
+from ..engine.targets import ResolvedState, resolve_state
 from .layout import state_folder_name
 
 
 @dataclass(frozen=True)
 class StateCase:
-    """One state of the sweep."""
+    """One state of the sweep: its place, its resolved state and its identity."""
 
     index: int
     nominal: float
-    turgor_target_pa: float
-    start: str  # 'fresh', 'estimate' or 'previous'
+    state: ResolvedState
+    digest: str  # the config_hash of its result, checkpoint and failure files (:func:`state_digests`)
     after: int | None = None  # 'previous': the index of the state whose steady particles it starts from
+
+    @property
+    def turgor_target_pa(self) -> float:
+        return self.state.turgor
+
+    @property
+    def start(self) -> str:
+        """'fresh', 'estimate' or 'previous'."""
+        return self.state.start
 
     @property
     def folder(self) -> str:
@@ -36,14 +46,27 @@ class StateCase:
 
 
 def expand_states(run_config: RunConfig) -> list[StateCase]:
-    """The sweep's states in config order (state_index = position in [sweep].states)."""
+    """The sweep's states in config order (state_index = position in [sweep].states), each resolved
+    once per config (a copy of the cached list: callers may slice or reorder it)."""
+    return list(_expand(run_config))
+
+
+@lru_cache(maxsize=16)
+def _expand(run_config: RunConfig) -> tuple[StateCase, ...]:
+    """A state that starts on its own has :func:`cellshrink.config.config_hash` (the physics and its
+    nominal X/X0) as its digest. A drying-path state starts from the state before it, so its digest
+    also covers that state's: changing any earlier state of the chain (its nominal, its place)
+    changes it."""
     p = run_config.params
-    out = []
+    out: list[StateCase] = []
     for i, x in enumerate(run_config.states):
-        start = start_mode(p, x)
-        after = i - 1 if start == "previous" and i > 0 else None
-        out.append(StateCase(i, x, turgor_target(p, x), start, after))
-    return out
+        state = resolve_state(p, x)
+        after = i - 1 if state.start == "previous" and i > 0 else None
+        digest = config_hash(run_config, x)
+        if after is not None:
+            digest = hashlib.sha256(f"{digest}:after:{out[after].digest}".encode("ascii")).hexdigest()
+        out.append(StateCase(i, x, state, digest, after))
+    return tuple(out)
 
 
 def is_drying_path(run_config: RunConfig) -> bool:
@@ -65,22 +88,13 @@ def chain_problem(run_config: RunConfig) -> str | None:
 
 
 def state_digests(run_config: RunConfig) -> list[str]:
-    """Each state's identity (the ``config_hash`` of its result, checkpoint and failure files).
-
-    A state that starts on its own has :func:`cellshrink.config.config_hash` (the physics and its
-    nominal X/X0). A drying-path state starts from the state before it, so its digest also covers
-    that state's: changing any earlier state of the chain (its nominal, its place) changes it."""
-    out: list[str] = []
-    for case in expand_states(run_config):
-        own = config_hash(run_config, case.nominal)
-        if case.after is not None:
-            own = hashlib.sha256(f"{own}:after:{out[case.after]}".encode("ascii")).hexdigest()
-        out.append(own)
-    return out
+    """Each state's identity (the ``config_hash`` of its result, checkpoint and failure files; see
+    :func:`_expand`)."""
+    return [case.digest for case in _expand(run_config)]
 
 
 def state_digest(run_config: RunConfig, index: int) -> str:
-    return state_digests(run_config)[index]
+    return _expand(run_config)[index].digest
 
 
 def select_indices(run_config: RunConfig, *, index: int | None = None,
@@ -111,10 +125,10 @@ def select_indices(run_config: RunConfig, *, index: int | None = None,
 def slowest_first(run_config: RunConfig, indices: list[int]) -> list[int]:
     """``indices`` in the order a pool should start them: the states whose wall buckles (a
     compressed spherical estimate) first, in state order, then the spherical ones from the driest
-    to the freshest. A buckled state takes several times the steps of a spherical one (apple 0.1:
-    ~46 000 against 6 500–15 000), and a drier sphere more than a fresher one (a smaller Δt over
-    the same windows: apple 0.2 14 656 steps, 0.5 8 200, 1.0 6 549), so the states left for the end
-    of a sweep are the shortest ones (longest-first scheduling)."""
-    slow = [i for i in indices if buckles(run_config.params, run_config.states[i])]
+    to the freshest. A buckled state takes several times the steps of a spherical one, and a drier
+    sphere more than a fresher one (a smaller Δt over comparable windows), so the states left for
+    the end of a sweep are the shortest ones (longest-first scheduling; docs/performance.md)."""
+    cases = _expand(run_config)
+    slow = [i for i in indices if cases[i].state.compressed]
     rest = sorted((i for i in indices if i not in slow), key=lambda i: run_config.states[i])
     return slow + rest

@@ -11,6 +11,7 @@ import pytest
 from cellshrink import engine
 from cellshrink.engine.callbacks import Callback, EscapeCheck, History, Run, SteadyState
 from cellshrink.engine.state import SimulationError
+from cellshrink.engine.targets import Tolerances
 from cellshrink.params import ModelParams
 
 PARAMS = ModelParams.for_food("apple")
@@ -18,7 +19,10 @@ W = 9.95e-6  # window length: 100 steps of 0.1 µs close it (their sum is a hair
 
 
 def _fake_state(turgor_target=200e3, mode="turgor"):
-    targets = SimpleNamespace(turgor=turgor_target, mode=mode, pressure_scale=max(abs(turgor_target), 10e3))
+    st = PARAMS.steady
+    tolerances = Tolerances(st.tol_mass, st.tol_volume, st.tol_pressure, st.tol_target, st.v_rms_tol_m_s,
+                            max(abs(turgor_target), 10e3))
+    targets = SimpleNamespace(turgor=turgor_target, mode=mode, tolerances=tolerances)
     s = SimpleNamespace(params=PARAMS, targets=targets,
                         m=np.ones(4), n_fluid=4, volume=1.0, turgor=turgor_target, v_rms=0.01, t=0.0, last_dt=0.0)
     return s

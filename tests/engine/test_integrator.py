@@ -340,10 +340,11 @@ def test_shepard_above_rest_leaves_out_the_buckled_states():
     the numbers of "shepard" bit for bit, a buckled one (its estimate a compressed sphere) those of
     "none"."""
     from cellshrink.engine.callbacks import shepard_applies
-    from cellshrink.engine.targets import buckles
+    from cellshrink.engine.targets import resolve_state
 
     mixed = _params(numerics={"density_correction": "shepard_above_rest"})
-    assert not buckles(mixed, 0.5) and buckles(mixed, 0.1)
+    assert not resolve_state(mixed, 0.5).compressed and resolve_state(mixed, 0.1).compressed
+    assert resolve_state(mixed, 0.5).shepard and not resolve_state(mixed, 0.1).shepard
     for nominal, like in ((0.5, "shepard"), (0.1, "none")):
         a, b = new_state(mixed, nominal), new_state(_params(numerics={"density_correction": like}), nominal)
         assert shepard_applies(a) == (like == "shepard")

@@ -26,7 +26,6 @@ import pytest
 from cellshrink import engine
 from cellshrink.config import config_hash, resolve_config
 from cellshrink.engine.callbacks import Run, SteadyState
-from cellshrink.engine.timescales import window_length
 from cellshrink.io import results as rio
 from cellshrink.sweep.cases import slowest_first
 
@@ -339,7 +338,7 @@ def test_checkpoint_restore_bitwise_through_npz(tmp_path):
             steady.after_step(run)
 
     sim = engine.new_state(params, nominal)
-    window = window_length(params, sim.targets)
+    window = sim.targets.window
     steady = SteadyState(sim, window)
     advance(sim, steady, 1200)  # past the first steady window (820 steps of the moisture-mode smoke state)
     assert len(steady.means) >= 1 and steady.sums[4] > 0 and sim.rebuilds > 1

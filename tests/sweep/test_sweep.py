@@ -32,6 +32,27 @@ def tiny():
     return resolve_data(TINY, "tiny.toml")
 
 
+def test_a_command_resolves_each_state_of_the_sweep_once(monkeypatch):
+    """Listing, validating, ordering, identifying and merging a sweep work from one resolution of each
+    state (its spherical estimate is the costly part), which the engine then runs as given."""
+    from cellshrink.engine import targets
+    from cellshrink.plan import plan_config
+    from cellshrink.sweep.cases import state_digests
+
+    resolved = []
+    real = targets._estimate_radius
+    monkeypatch.setattr(targets, "_estimate_radius", lambda p, mode, x, *rest: resolved.append(x) or real(p, mode, x, *rest))
+    # states of their own: no other test's config shares their cache
+    rc = resolve_data({**TINY, "sweep": {"states": [1.0, 0.55, 0.15]}}, "once.toml")
+    plan_config(rc)
+    for _ in range(3):
+        expand_states(rc), state_digests(rc), slowest_first(rc, [0, 1, 2])
+    assert resolved == [1.0, 0.55, 0.15]
+    case = expand_states(rc)[1]
+    assert engine.new_state(rc.params, case.nominal, resolved=case.state).targets is case.state
+    assert resolved == [1.0, 0.55, 0.15]
+
+
 def test_the_pool_takes_the_buckled_states_first_then_the_driest():
     """The states below the wall's rest size (apple: 0.1, 0.05) take the most steps: a pool starts them
     first, in state order; then the spheres from the driest (smallest Δt) to the fresh one."""
