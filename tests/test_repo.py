@@ -1,11 +1,13 @@
-"""The repository tells a user what they need: the README's commands exist as written, every
-metrics.csv and history.csv column is documented with its unit, the license and the citation
-file are there and agree with pyproject."""
+"""The repository tells a user what they need: the commands of the README and the docs exist as
+written, every metrics.csv and history.csv column is documented with its unit, the README stays a
+front page whose links (and the docs' links) resolve inside the repository, the license and the
+citation file are there and agree with pyproject."""
 
 from __future__ import annotations
 
 import re
 import tomllib
+from pathlib import Path
 
 import pytest
 import yaml
@@ -15,22 +17,33 @@ from cellshrink.io.results import METRIC_COLUMNS
 from clitools import ROOT, cli
 
 README = (ROOT / "README.md").read_text(encoding="utf-8")
+DOCS = ROOT / "docs"
+COLUMNS_PAGE = (DOCS / "columns.md").read_text(encoding="utf-8")
+OUTPUTS_PAGE = (DOCS / "outputs.md").read_text(encoding="utf-8")
+#: every Markdown page a user reads: the front page, the changelog and the docs
+PAGES = sorted([ROOT / "README.md", ROOT / "CHANGELOG.md", *DOCS.glob("*.md"), *DOCS.glob("*/*.md"),
+                ROOT / "data" / "experiments" / "README.md"])
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
+COMMANDS = {"run", "list", "validate", "slurm", "merge", "plot", "render"}
 
 
-def _commands_in_readme() -> dict[str, set[str]]:
-    """command -> the long options the README uses with it (code blocks and tables)."""
+def _commands_in(text: str) -> dict[str, set[str]]:
+    """command -> the long options a page uses with it (code blocks and tables)."""
     used: dict[str, set[str]] = {}
-    text = README.replace("\\\n", " ")
+    text = text.replace("\\\n", " ")
     for match in re.finditer(r"cellshrink (run|list|validate|slurm|merge|plot|render)\b([^\n`|#]*)", text):
         used.setdefault(match.group(1), set()).update(re.findall(r"(?<![=\w-])(--[a-z][a-z-]*)", match.group(2)))
     return used
 
 
 def test_readme_commands_and_options_exist():
-    """Every `cellshrink COMMAND --option` the README shows is in that command's --help."""
-    used = _commands_in_readme()
-    assert set(used) == {"run", "list", "validate", "slurm", "merge", "plot", "render"}
+    """The README shows every command; every `cellshrink COMMAND --option` that it or a page of the
+    docs shows is in that command's --help."""
+    assert set(_commands_in(README)) == COMMANDS
+    used: dict[str, set[str]] = {}
+    for page in PAGES:
+        for command, options in _commands_in(page.read_text(encoding="utf-8")).items():
+            used.setdefault(command, set()).update(options)
     for command, options in used.items():
         done = cli(command, "--help", env={"COLUMNS": "250"})
         assert done.returncode == 0, done.stderr
@@ -50,16 +63,16 @@ def test_readme_setup_commands():
     assert any(d.startswith("vtk") for d in extras["test"]) and any(d.startswith("pytest") for d in extras["test"])
 
 
-def _documented_columns(heading: str) -> str:
-    start = README.index(heading)
-    end = README.index("\n## ", start + 1) if "\n## " in README[start + 1:] else len(README)
-    section = README[start:end]
-    nxt = section.find("\n### ", 1)
-    return section if nxt < 0 else section[:nxt]
+def _documented_columns(page: str, heading: str) -> str:
+    """The section of ``page`` under ``heading``, up to the next heading of any level."""
+    start = page.index(heading)
+    body = page[start + len(heading):]
+    nxt = re.search(r"^#{1,6} ", body, flags=re.M)
+    return heading + (body if nxt is None else body[:nxt.start()])
 
 
 def test_every_metrics_column_is_documented_with_a_unit():
-    section = _documented_columns("### Columns of `metrics.csv`")
+    section = _documented_columns(COLUMNS_PAGE, "# Columns of `metrics.csv`")
     rows = {}
     for line in section.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
@@ -78,18 +91,19 @@ def test_every_metrics_column_is_documented_with_a_unit():
 
 
 def test_every_history_column_is_documented():
-    section = _documented_columns("### Columns of `history.csv`")
+    section = _documented_columns(OUTPUTS_PAGE, "## `history.csv`")
     for column in HISTORY_COLUMNS.values():
         assert f"`{column}`" in section, column
 
 
-def test_outputs_in_the_readme_are_the_layout():
+def test_outputs_page_is_the_layout():
     from cellshrink.sweep import layout
 
+    section = _documented_columns(OUTPUTS_PAGE, "## The run folder")
     for name in (layout.RESOLVED_CONFIG, layout.METRICS_CSV, layout.METRICS_JSON, layout.RESULT_JSON,
                  layout.HISTORY_CSV, layout.STATE_LOG, "final.vtu", "final.vtp", layout.MONTAGE_PNG,
                  layout.pvd_name("vtu"), layout.pvd_name("vtp")):
-        assert name in README, name
+        assert name in section, name
 
 
 def test_license_is_mit_as_in_pyproject():
@@ -112,3 +126,44 @@ def test_citation_file():
 def test_readme_pictures_exist(picture):
     path = ROOT / picture
     assert path.is_file() and path.stat().st_size > 10_000, picture
+
+
+def test_readme_is_a_front_page():
+    """The README stays a front page; the detail lives on the pages it links to."""
+    lines = README.splitlines()
+    assert len(lines) <= 210, len(lines)
+    assert not re.search(r"20\d\d-\d\d-\d\d", README), "dated passages belong in CHANGELOG.md"
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor of a Markdown heading: lower case, punctuation dropped, spaces to hyphens."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower().replace("`", ""))
+    return text.replace(" ", "-")
+
+
+def _anchors(page: Path) -> set[str]:
+    text = re.sub(r"^```.*?^```", "", page.read_text(encoding="utf-8"), flags=re.M | re.S)
+    return {_slug(m.group(1)) for m in re.finditer(r"^#{1,6} (.+)$", text, flags=re.M)}
+
+
+def _links(page: Path) -> list[str]:
+    text = re.sub(r"^```.*?^```", "", page.read_text(encoding="utf-8"), flags=re.M | re.S)
+    text = re.sub(r"`[^`\n]*`", "", text)
+    return re.findall(r"\]\(([^)\s]+)\)", text)
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_links_resolve_inside_the_repository(page):
+    """Every relative link (and its #anchor) of the README, the changelog and the docs points at a
+    file of the repository; none leads outside it."""
+    assert page.is_file(), page
+    for link in _links(page):
+        if re.match(r"[a-z]+:", link):  # https:, mailto:
+            continue
+        assert not link.startswith("../shared") and "/shared/" not in link, (page.name, link)
+        target, _, anchor = link.partition("#")
+        path = (page.parent / target).resolve() if target else page
+        assert path.exists(), (page.name, link)
+        assert ROOT in path.parents or path == ROOT, (page.name, link)
+        if anchor and path.suffix == ".md":
+            assert anchor in _anchors(path), (page.name, link)
