@@ -21,8 +21,9 @@ from pathlib import Path
 from typing import Any
 
 from . import theory
+from .declare import check_value, declared_fields, describe_allowed, param, type_name
 from .foods import food_names
-from .params import BOUNDS, CHOICES, ModelParams, check_value
+from .params import ModelParams
 
 SECTIONS = ModelParams.SECTIONS
 DEFAULT_STATES = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
@@ -33,14 +34,23 @@ class ConfigError(ValueError):
 
 
 @dataclass(frozen=True)
+class SweepOptions:
+    """The ``[sweep]`` section (its one key, held by :attr:`RunConfig.states`)."""
+
+    states: tuple = param(DEFAULT_STATES, "the dryness states to simulate, as nominal X/X0, run and numbered in "
+                          "this order; 1.0 is the fresh state every other state is normalised by (§7)",
+                          allowed="a list of distinct numbers in (0, 1] containing 1.0")
+
+
+@dataclass(frozen=True)
 class OutputOptions:
     """The ``[output]`` section."""
 
-    dump_every: int = 0  # steps between snapshot dumps; 0 = final state only
-    checkpoint_every_s: float = 300.0  # wall seconds between checkpoints; 0 = only on stop
-    threads_per_worker: int = 1  # numba threads per state process
-
-
+    dump_every: int = param(0, "steps between particle snapshot dumps; 0 = final state only", ge=0)
+    checkpoint_every_s: float = param(300.0, "wall-clock seconds between restart checkpoints; 0 = only on stop",
+                                      unit="s", ge=0.0)
+    threads_per_worker: int = param(1, "numba threads per state process (states run in parallel, one process "
+                                    "each)", ge=1, le=1024)
 
 
 @dataclass(frozen=True)
@@ -64,36 +74,23 @@ class RunConfig:
 
 
 # ----------------------------------------------------------------------------- schema helpers
-def _fields(section: str) -> dict[str, str]:
-    """key -> type name ('str', 'int', 'float') of a params section."""
-    spec = ModelParams.__dataclass_fields__[section].default_factory
-    return {f.name: (f.type if isinstance(f.type, str) else f.type.__name__) for f in dataclasses.fields(spec)}
+SECTION_TYPES: dict[str, type] = {name: ModelParams.__dataclass_fields__[name].default_factory for name in SECTIONS}
+SECTION_TYPES["sweep"] = SweepOptions
+SECTION_TYPES["output"] = OutputOptions
 
+# section -> key -> field (its declaration: default, unit, doc, allowed values); every key of a config
+FIELDS: dict[str, dict[str, dataclasses.Field]] = {name: declared_fields(spec) for name, spec in SECTION_TYPES.items()}
 
-SCHEMA: dict[str, dict[str, str]] = {name: _fields(name) for name in SECTIONS}
-SCHEMA["sweep"] = {"states": "list"}
-SCHEMA["output"] = {f.name: (f.type if isinstance(f.type, str) else f.type.__name__)
-                    for f in dataclasses.fields(OutputOptions)}
+# section -> key -> TOML type name: 'str', 'int', 'float', 'bool', 'list' (sweep.states, held as a tuple)
+SCHEMA: dict[str, dict[str, str]] = {name: {key: {"tuple": "list"}.get(type_name(f), type_name(f))
+                                            for key, f in keys.items()} for name, keys in FIELDS.items()}
 TOP_KEYS = ("food",) + tuple(SCHEMA)
 
 
 def allowed_values(section: str, key: str) -> str:
-    """Human-readable description of what ``section.key`` accepts."""
-    if (section, key) in CHOICES:
-        return ", ".join(CHOICES[(section, key)])
-    if section == "sweep":
-        return "a list of distinct numbers in (0, 1] containing 1.0"
-    kind = SCHEMA.get(section, {}).get(key, "")
-    bounds = BOUNDS.get((section, key))
-    noun = {"int": "integer", "float": "finite number", "str": "string"}.get(kind, kind)
-    if bounds is None:
-        return noun
-    lo, lo_strict, hi, hi_strict = bounds
-    left = "(" if lo_strict else "["
-    right = ")" if hi_strict else "]"
-    if hi is None:
-        return f"{noun} {'>' if lo_strict else '>='} {lo:g}"
-    return f"{noun} in {left}{lo:g}, {hi:g}{right}"
+    """Human-readable description of what ``section.key`` accepts (from its declaration)."""
+    f = FIELDS.get(section, {}).get(key)
+    return describe_allowed(f) if f is not None else ""
 
 
 def _suggest(section: str | None, key: str) -> str:
@@ -236,7 +233,7 @@ def _parse_output(raw: dict[str, Any], path) -> OutputOptions:
     values = _coerce_section("output", raw)
     for key, value in values.items():
         try:
-            check_value("output", key, value, SCHEMA["output"][key])
+            check_value("output", key, value, FIELDS["output"][key])
         except ValueError as err:
             raise _params_error(err, path) from None
     return OutputOptions(**values)
