@@ -35,7 +35,9 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class SweepOptions:
-    """The ``[sweep]`` section (its one key, held by :attr:`RunConfig.states`)."""
+    """The dryness states of the sweep."""
+
+    # declares [sweep]; a resolved config holds the states as RunConfig.states
 
     states: tuple = param(DEFAULT_STATES, "the dryness states to simulate, as nominal X/X0, run and numbered in "
                           "this order; 1.0 is the fresh state every other state is normalised by (§7)",
@@ -44,7 +46,7 @@ class SweepOptions:
 
 @dataclass(frozen=True)
 class OutputOptions:
-    """The ``[output]`` section."""
+    """Output: snapshots, checkpoints, threads (not part of a state's config hash)."""
 
     dump_every: int = param(0, "steps between particle snapshot dumps; 0 = final state only", ge=0)
     checkpoint_every_s: float = param(300.0, "wall-clock seconds between restart checkpoints; 0 = only on stop",

@@ -25,8 +25,8 @@ def _food_choices() -> tuple[str, ...]:
 class CellSpec:
     """Per-food cell properties (§2)."""
 
-    food: str = param("apple", "label of the cell values: the preset they came from, or custom for values "
-                      "changed from it", choices=_food_choices)
+    food: str = param("apple", "label of the cell values: the top-level food, or custom for cell values "
+                      "changed from its preset", choices=_food_choices)
     diameter_m: float = param(_APPLE["diameter_m"], "fresh cell diameter D0 (§2)", unit="m", gt=0.0, le=1e-2)
     wall_thickness_m: float = param(_APPLE["wall_thickness_m"], "cell-wall thickness T0, fixed (§2, §5)",
                                     unit="m", gt=0.0)
