@@ -117,6 +117,29 @@ def test_validate_json():
     assert data["states"][0]["estimated_steps"] > 0 and data["total_steps"] > 0
 
 
+def test_validate_resolved_prints_what_a_run_writes(tmp_path):
+    """--resolved prints the config.resolved.toml a run writes (every key, --set included), checked
+    first; with --json it is bad input, one line."""
+    import tomllib
+
+    from cellshrink.config import FIELDS, resolve_config
+    from cellshrink.sweep.output import prepare_output
+
+    sets = ("--set", "steady.max_steps=700", "--set", "output.dump_every=7")
+    done = cli("validate", SMOKE, "--resolved", *sets)
+    assert done.returncode == 0, done.stderr
+    prepare_output(resolve_config(SMOKE, ["steady.max_steps=700", "output.dump_every=7"]), tmp_path / "out", force=False)
+    assert done.stdout == (tmp_path / "out" / "config.resolved.toml").read_text(encoding="utf-8")
+    data = tomllib.loads(done.stdout)
+    assert data["steady"]["max_steps"] == 700 and data["output"]["dump_every"] == 7
+    assert all(set(data[section]) == set(keys) for section, keys in FIELDS.items())
+    both = cli("validate", SMOKE, "--resolved", "--json")
+    assert both.returncode == 2 and both.stdout == ""
+    assert one_line(both.stderr) == "--resolved and --json: choose one (--resolved prints TOML)"
+    bad = cli("validate", SMOKE, "--resolved", "--set", "steady.max_steps=0")
+    assert bad.returncode == 2 and bad.stdout == "" and "steady.max_steps" in one_line(bad.stderr)
+
+
 def test_list_and_validate_text():
     done = cli("list", SMOKE)
     lines = done.stdout.strip().splitlines()

@@ -12,6 +12,8 @@ from ..engine.targets import below_rest
 from .common import ConfigArg, SetOpt, app, error, load
 
 JsonOpt = typer.Option(False, "--json", help="Print JSON (one object) instead of text.")
+ResolvedOpt = typer.Option(False, "--resolved", help="Print the fully resolved config instead (every key: the "
+                           "config.resolved.toml a run writes), once it is checked.")
 
 
 @app.command("list")
@@ -36,16 +38,24 @@ def list_states(config: Path = ConfigArg, overrides: Optional[List[str]] = SetOp
 
 
 @app.command()
-def validate(config: Path = ConfigArg, overrides: Optional[List[str]] = SetOpt, as_json: bool = JsonOpt) -> None:
-    """Check a config and print its particle counts, time step and estimated cost."""
+def validate(config: Path = ConfigArg, overrides: Optional[List[str]] = SetOpt, as_json: bool = JsonOpt,
+             resolved: bool = ResolvedOpt) -> None:
+    """Check a config and print its particle counts, time step and estimated cost (or, with --resolved,
+    every resolved value)."""
+    from ..config import resolved_toml
     from ..io.results import to_jsonable
     from ..plan import PlanError, plan_config
 
+    if resolved and as_json:
+        raise error("--resolved and --json: choose one (--resolved prints TOML)")
     run_config = load(config, overrides)
     try:
         plan = plan_config(run_config)
     except PlanError as err:
         raise error(f"{config}: {err}") from None
+    if resolved:
+        typer.echo(resolved_toml(run_config), nl=False)
+        return
     if as_json:
         typer.echo(json.dumps(to_jsonable({"config": str(config), "ok": True, **plan.to_dict()}), indent=2))
         return
