@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
-
 import os
 import tomllib
 from pathlib import Path
 
 import pytest
 
-from cellshrink.config import ConfigError, config_hash, resolve_config, resolved_toml
+from cellshrink.config import DEFAULT_STATES, ConfigError, OutputOptions, config_hash, resolve_config, resolved_toml
 from cellshrink.params import ModelParams
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -165,10 +165,28 @@ def test_shipped_configs_resolve(food):
 
 @pytest.mark.parametrize("food", ["apple", "carrot", "grape"])
 def test_food_configs_run_the_verified_defaults(food):
-    """The food configs write their physics out for the reader; every value must be the engine
-    default that docs/model.md §11 verified, so the sweep runs what was checked."""
-    resolved = resolve_config(CONFIGS / f"{food}.toml").params
-    assert resolved == ModelParams.for_food(food)
+    """The food configs run the engine defaults that docs/model.md §11 verified: every value is
+    their food's default (`cellshrink validate --resolved` shows them)."""
+    rc = resolve_config(CONFIGS / f"{food}.toml")
+    assert rc.params == ModelParams.for_food(food)
+    assert rc.states == DEFAULT_STATES and rc.output == OutputOptions()
+
+
+@pytest.mark.parametrize("name", ["apple", "carrot", "grape", "smoke"])
+def test_shipped_configs_say_only_what_differs_from_their_food(name):
+    """A shipped config resolves to its food's defaults plus exactly what it says, and says nothing
+    its food already gives (a repeated default would be a second declaration of it)."""
+    path = CONFIGS / f"{name}.toml"
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    said = {section: values for section, values in data.items() if isinstance(values, dict)}
+    food = ModelParams.for_food(data["food"])
+    rc = resolve_config(path)
+    assert rc.params == food.replace(**{s: v for s, v in said.items() if s in ModelParams.SECTIONS})
+    assert rc.states == tuple(said.get("sweep", {}).get("states", DEFAULT_STATES))
+    assert rc.output == OutputOptions(**said.get("output", {}))
+    defaults = {**food.to_dict(), "sweep": {"states": list(DEFAULT_STATES)}, "output": dataclasses.asdict(OutputOptions())}
+    repeated = [f"{s}.{k}" for s, values in said.items() for k, v in values.items() if defaults[s][k] == v]
+    assert not repeated, f"configs/{name}.toml repeats defaults: {repeated}"
 
 
 @pytest.mark.parametrize("food,n", [("apple", 2), ("apple", 3), ("apple", 4), ("apple", 5), ("carrot", 4),
