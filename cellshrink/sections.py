@@ -57,8 +57,8 @@ class WallSpec:
                                  unit="N s/m", ge=0.0)
     permeability_m_pa_s: float = param(2.5e-6, "water permeability L_p of the wall: how fast sap crosses it "
                                        "(§2, eq. T1)", unit="m/(Pa s)", gt=0.0)
-    mass_fraction: float = param(0.1, "wall mass relative to the fluid of the fresh cell, ρ0 π D0³/6 (§2)",
-                                 gt=0.0)
+    mass_fraction: float = param(0.1, "total wall mass, × ρ0 π D0³/6 (the mass of water filling the fresh "
+                                 "cell) (§2)", gt=0.0)
     dashpot: str = param("implicit", "bond dashpot integrated implicitly (exact decay per half kick) or as an "
                          "explicit force, which adds the limit Δt < m_w/(4γ) (W3, D11)",
                          choices=("implicit", "explicit"))
@@ -148,9 +148,9 @@ class NumericsSpec:
     background_pressure_pa: float = param(0.0, "ambient pressure p_a if > 0, instead of "
                                           "background_pressure_ratio (eq. A1, D13)", unit="Pa", ge=0.0)
     escape_check_every: int = param(500, "steps between the checks that no fluid particle is outside the wall "
-                                    "(§8)", ge=1)
-    intersection_check_every: int = param(500, "steps between the checks that the wall does not cross itself "
-                                          "(§5)", ge=1)
+                                    "(exact winding number; §8)", ge=1)
+    intersection_check_every: int = param(500, "steps between the checks that the wall triangulation does not "
+                                          "cross itself; a crossing fails the state (§5)", ge=1)
     seed: int = param(0, "random seed of the fluid lattice and of the wall imperfection (§3, §5)", ge=0)
 
 

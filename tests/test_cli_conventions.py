@@ -128,7 +128,8 @@ def test_validate_resolved_prints_what_a_run_writes(tmp_path):
     sets = ("--set", "steady.max_steps=700", "--set", "output.dump_every=7")
     done = cli("validate", SMOKE, "--resolved", *sets)
     assert done.returncode == 0, done.stderr
-    prepare_output(resolve_config(SMOKE, ["steady.max_steps=700", "output.dump_every=7"]), tmp_path / "out", force=False)
+    run_config = resolve_config(SMOKE, ["steady.max_steps=700", "output.dump_every=7"])
+    prepare_output(run_config, tmp_path / "out", force=False)  # what `cellshrink run` writes first
     assert done.stdout == (tmp_path / "out" / "config.resolved.toml").read_text(encoding="utf-8")
     data = tomllib.loads(done.stdout)
     assert data["steady"]["max_steps"] == 700 and data["output"]["dump_every"] == 7
