@@ -21,38 +21,16 @@ from pathlib import Path
 from typing import Any
 
 from . import theory
-from .declare import check_value, declared_fields, describe_allowed, param, type_name
+from .declare import check_value, declared_fields, describe_allowed, type_name
 from .foods import food_names
 from .params import ModelParams
+from .sections import DEFAULT_STATES, OutputOptions, SweepOptions
 
 SECTIONS = ModelParams.SECTIONS
-DEFAULT_STATES = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
 
 
 class ConfigError(ValueError):
     """A config problem; ``str(err)`` is the one line shown to the user."""
-
-
-@dataclass(frozen=True)
-class SweepOptions:
-    """The dryness states of the sweep."""
-
-    # declares [sweep]; a resolved config holds the states as RunConfig.states
-
-    states: tuple = param(DEFAULT_STATES, "the dryness states to simulate, as nominal X/X0, run and numbered in "
-                          "this order; 1.0 is the fresh state every other state is normalised by (§7)",
-                          allowed="a list of distinct numbers in (0, 1] containing 1.0")
-
-
-@dataclass(frozen=True)
-class OutputOptions:
-    """Output: snapshots, checkpoints, threads (not part of a state's config hash)."""
-
-    dump_every: int = param(0, "steps between particle snapshot dumps; 0 = final state only", ge=0)
-    checkpoint_every_s: float = param(300.0, "wall-clock seconds between restart checkpoints; 0 = only on stop",
-                                      unit="s", ge=0.0)
-    threads_per_worker: int = param(1, "numba threads per state process (states run in parallel, one process "
-                                    "each)", ge=1, le=1024)
 
 
 @dataclass(frozen=True)

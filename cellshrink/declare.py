@@ -1,7 +1,6 @@
 """One declaration per parameter: a config key's default, unit, one-line doc and allowed values.
 
-Each field of a config section (the sections of :class:`~cellshrink.params.ModelParams`, and
-``[sweep]``/``[output]`` of :mod:`cellshrink.config`) is declared once, with :func:`param`::
+Each field of a config section (:mod:`cellshrink.sections`) is declared once, with :func:`param`::
 
     diameter_m: float = param(150e-6, "fresh cell diameter D0 (§2)", unit="m", gt=0.0, le=1e-2)
     kernel: str = param("wendland_c2", "SPH kernel (S1)", choices=("wendland_c2", "cubic_spline"))

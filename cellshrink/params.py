@@ -18,9 +18,6 @@ from .foods import food_names, food_numerics, food_preset
 from .sections import (CellSpec, ContactSpec, DryingSpec, FluidSpec, NumericsSpec, ResolutionSpec, SteadySpec,
                        WallSpec)
 
-__all__ = ["CellSpec", "ContactSpec", "DryingSpec", "FluidSpec", "NumericsSpec", "ResolutionSpec", "SteadySpec",
-           "WallSpec", "ModelParams", "Derived", "check_value", "CONTAINMENT_RATIO", "NEAR_REST"]
-
 
 # r0 ≥ 1.7 × (longest wall bond)/√3, or fluid squeezes through a wall triangle (§6)
 CONTAINMENT_RATIO = 1.7 / math.sqrt(3.0)

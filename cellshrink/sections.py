@@ -1,10 +1,12 @@
-"""The model's config sections, one frozen dataclass each, every key declared once (:func:`param`).
+"""The config sections, one frozen dataclass each, every key declared once (:func:`param`).
 
 A key's default, unit, one-line doc and bounds or choices are its declaration here; section and
-key names are the config's (``[cell] diameter_m = 150e-6`` …). The defaults of the common
-parameters follow docs/model.md §2; the per-food values (the cell and a few solver settings) come
-from :mod:`cellshrink.foods` (``[cell]`` defaults to the apple preset). ``docs/parameters.md`` is
-generated from these declarations (``python scripts/parameters_doc.py``).
+key names are the config's (``[cell] diameter_m = 150e-6`` …). The model's sections form
+:class:`~cellshrink.params.ModelParams`; ``[sweep]`` and ``[output]`` are read by
+:mod:`cellshrink.config`. The defaults of the common parameters follow docs/model.md §2; the
+per-food values (the cell and a few solver settings) come from :mod:`cellshrink.foods` (``[cell]``
+defaults to the apple preset). ``docs/parameters.md`` is generated from these declarations
+(``python scripts/parameters_doc.py``).
 """
 
 from __future__ import annotations
@@ -200,3 +202,28 @@ class SteadySpec:
     sphere_window: float = param(0.6, "the window of a state that settles in place (at its target mass from the "
                                  "start, no buckling) is sphere_window × window_tau transfer times: above the "
                                  "slowest shape-mode period (D15)", gt=0.0, le=1.0)
+
+
+# ----------------------------------------------------------------------------- [sweep], [output]
+DEFAULT_STATES = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """The dryness states of the sweep."""
+
+    # declares [sweep]; a resolved config holds the states as cellshrink.config.RunConfig.states
+    states: tuple = param(DEFAULT_STATES, "the dryness states to simulate, as nominal X/X0, run and numbered in "
+                          "this order; 1.0 is the fresh state every other state is normalised by (§7)",
+                          allowed="a list of distinct numbers in (0, 1] containing 1.0")
+
+
+@dataclass(frozen=True)
+class OutputOptions:
+    """Output: snapshots, checkpoints, threads (not part of a state's config hash)."""
+
+    dump_every: int = param(0, "steps between particle snapshot dumps; 0 = final state only", ge=0)
+    checkpoint_every_s: float = param(300.0, "wall-clock seconds between restart checkpoints; 0 = only on stop",
+                                      unit="s", ge=0.0)
+    threads_per_worker: int = param(1, "numba threads per state process (states run in parallel, one process "
+                                    "each)", ge=1, le=1024)
