@@ -26,7 +26,7 @@ from pathlib import Path
 
 from .config import RunConfig
 from .io.atomic import atomic_write_text
-from .sweep.layout import ARRAY_SCRIPT, MERGE_SCRIPT, RunFolder
+from .io.run_folder import ARRAY_SCRIPT, MERGE_SCRIPT, RunFolder
 
 _TIME = re.compile(r"^(\d+-)?\d{1,3}(:\d{2}){0,2}$")
 _NAME = re.compile(r"^[A-Za-z0-9_.+@-]+$")  # account, QOS and partition names

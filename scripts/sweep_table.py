@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from cellshrink.io.results import read_result  # noqa: E402
-from cellshrink.sweep.layout import RESULT_JSON, STATES_DIR  # noqa: E402
+from cellshrink.io.run_folder import RESULT_JSON, STATES_DIR  # noqa: E402
 
 HEADER = ("X_n", "X/X0", "turgor kPa", "wall law kPa", "interior kPa", "spread", "sphericity",
           "A_sec/A0", "A_surf/A0", "D/D0", "circularity", "solidity", "loops", "self-contact",

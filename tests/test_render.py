@@ -18,16 +18,15 @@ from matplotlib.colors import TwoSlopeNorm
 from matplotlib.image import imread
 
 from cellshrink.geometry import icosphere
+from cellshrink.io.run_folder import FINAL_VTU, RunFolder, RunFolderError, state_label
 from cellshrink.io.vtk import ParticleFrame, write_vtu
 from cellshrink.render import (
-    list_states,
     make_montage_figure,
     make_section,
     make_state_figure,
     read_state,
     render_montage,
     render_state,
-    state_label,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,6 +66,7 @@ def synthetic_frame(radius=RADIUS, spacing=SPACING, subdivisions=3, squash=(1.0,
 def run_dir(tmp_path_factory):
     """A fake run folder with two states: fresh, and shrunk to half the volume (one negative pressure)."""
     root = tmp_path_factory.mktemp("run")
+    (root / "config.resolved.toml").write_text('food = "apple"\n[sweep]\nstates = [1.0, 0.5, 0.2]\n')
     s = 0.5 ** (1.0 / 3.0)
     write_vtu(_mk(root / "states" / "00_x1.00") / "final.vtu", synthetic_frame())
     write_vtu(_mk(root / "states" / "01_x0.50") / "final.vtu",
@@ -77,6 +77,11 @@ def run_dir(tmp_path_factory):
 def _mk(d: Path) -> Path:
     d.mkdir(parents=True)
     return d
+
+
+def finished(run_dir: Path) -> list[tuple[str, Path]]:
+    """``(label, final.vtu)`` of the states of a run folder that have one."""
+    return [(s.label, s.folder.final_vtu) for s in RunFolder(run_dir).select(None, FINAL_VTU)]
 
 
 def _one_line_value_error(excinfo) -> str:
@@ -113,21 +118,27 @@ def test_spacing_fallback_without_mass(tmp_path):
     assert st.spacing == pytest.approx((volume / st.n_fluid) ** (1 / 3), rel=0.01)
 
 
-def test_list_states_and_labels(run_dir, tmp_path):
-    states = list_states(run_dir)
+def test_run_folder_states_and_labels(run_dir, tmp_path):
+    """The run folder answers which states have a final.vtu (the one 0.2 lacks is left out)."""
+    states = finished(run_dir)
     assert [lab for lab, _ in states] == ["X/X0 = 1.00", "X/X0 = 0.50"]
     assert [p.parent.name for _, p in states] == ["00_x1.00", "01_x0.50"]
-    assert [lab for lab, _ in list_states(run_dir, labels=["fresh", "half"])] == ["fresh", "half"]
     assert state_label("10_x0.05") == "X/X0 = 0.05" and state_label("other") == "other"
+    folder = RunFolder(run_dir)
+    assert folder.state_for(0.5).folder.final_vtu == run_dir / "states" / "01_x0.50" / "final.vtu"
+    with pytest.raises(RunFolderError) as e:
+        folder.select([0.2], FINAL_VTU)
+    assert "01_x0.50" not in str(e.value) and "02_x0.20 has no final.vtu" in _one_line_value_error(e)
+    with pytest.raises(RunFolderError) as e:
+        folder.state_for(0.3)
+    assert "0.3 is not in the sweep; allowed: 1, 0.5, 0.2" in _one_line_value_error(e)
     with pytest.raises(ValueError) as e:
-        list_states(run_dir, labels=["one"])
-    assert "1 labels given for 2 states" in _one_line_value_error(e)
-    with pytest.raises(ValueError) as e:
-        list_states(tmp_path)
-    assert "no 'states' folder" in _one_line_value_error(e)
+        finished(tmp_path)
+    assert "no config.resolved.toml" in _one_line_value_error(e)
+    (tmp_path / "config.resolved.toml").write_text("[sweep]\nstates = [1.0]\n")
     (tmp_path / "states" / "00_x1.00").mkdir(parents=True)
     with pytest.raises(ValueError) as e:
-        list_states(tmp_path)
+        finished(tmp_path)
     assert "no state has a final.vtu" in _one_line_value_error(e)
 
 
@@ -236,13 +247,13 @@ def test_render_state_pdf(run_dir, tmp_path):
 
 def test_render_montage_common_scale(run_dir, tmp_path):
     out = tmp_path / "montage.png"
-    render_montage(list_states(run_dir), out)
+    render_montage(finished(run_dir), out)
     rgb = _rgb(out)
     # 2 columns: 2 * 3.3 + 1.0 in wide; one row 6.34 + 0.45 in high; 150 dpi
     assert rgb.shape[1] == 1140 and rgb.shape[0] == 1018
     assert rgb.std() > 0.05 and _green_pixels(rgb) > 500
 
-    states = [(lab, read_state(p)) for lab, p in list_states(run_dir)]
+    states = [(lab, read_state(p)) for lab, p in finished(run_dir)]
     fig = make_montage_figure(states, columns=1, title="apple")
     ax3 = [ax for ax in fig.axes if ax.name == "3d"]
     ax2 = [ax for ax in fig.axes if ax.name != "3d" and ax.get_xlabel() == "x (µm)"]
@@ -264,7 +275,7 @@ def test_errors_are_one_line_value_errors(run_dir, tmp_path):
     good = run_dir / "states" / "00_x1.00" / "final.vtu"
     cases = [
         (lambda: render_state(good, tmp_path / "x.jpg"), "unsupported output suffix '.jpg'"),
-        (lambda: render_montage(list_states(run_dir), tmp_path / "x"), "unsupported output suffix ''"),
+        (lambda: render_montage(finished(run_dir), tmp_path / "x"), "unsupported output suffix ''"),
         (lambda: render_state(tmp_path / "missing.vtu", tmp_path / "x.png"), "file not found"),
         (lambda: render_state(run_dir / "states" / "00_x1.00" / "final.vtp", tmp_path / "x.png"),
          "expected a .vtu file"),
@@ -307,7 +318,7 @@ def test_render_real_smoke_run(tmp_path):
         capture_output=True, text=True, timeout=600, env={**__import__("os").environ, "NUMBA_NUM_THREADS": "1"},
     )
     assert proc.returncode == 0, proc.stderr
-    states = list_states(out)
+    states = finished(out)
     assert [lab for lab, _ in states] == ["X/X0 = 1.00", "X/X0 = 0.50"]
     for lab, path in states:
         st = read_state(path)

@@ -7,6 +7,7 @@ from typing import List, Optional
 
 import typer
 
+from ..io.run_folder import RunFolder
 from .common import (EXIT_FAILED, EXIT_OK, QUIET, VERBOSE, ConfigArg, QuietOpt, SetOpt, VerboseOpt, app, error, load,
                      open_run_folder, say, verbosity, warn)
 
@@ -101,8 +102,8 @@ def slurm(
     if submit and chained:
         _submit_chain(slurm_mod, array_path, merge_path, todo, dependencies(run_config, todo), level)
     elif chained:
-        folder = Path(out).resolve()
-        say(f"submit with: cellshrink slurm {folder / 'config.resolved.toml'} --out {folder} --submit  (one job per "
+        folder = RunFolder(Path(out).resolve())
+        say(f"submit with: cellshrink slurm {folder.resolved_config} --out {folder.root} --submit  (one job per "
             f"state, each after the one before; a plain sbatch {array_path} relies on SLURM starting the throttled "
             "tasks in order)", level)
     elif submit:

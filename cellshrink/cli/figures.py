@@ -8,6 +8,7 @@ from typing import List, Optional
 
 import typer
 
+from ..io.run_folder import FINAL_VTP, FINAL_VTU, HISTORY_CSV, RunFolder, RunFolderError, StateEntry, StateFolder
 from .common import QuietOpt, VerboseOpt, app, error, parse_states, say, verbosity, warn
 
 FIGURE_4 = (1.0, 0.5, 0.2, 0.1)  # the states of the seed study's Figure 4: render's default montage
@@ -62,13 +63,13 @@ def _check_suffix(target: Path) -> None:
 
 def _sweeps(dirs: list[Path], experiments: list[Path], metrics: str | None, out: Path | None) -> Path:
     from ..plot import parse_panels, plot_sweeps
-    from ..sweep.layout import METRICS_CSV, METRICS_PNG, RunFolder
 
-    target = out if out is not None else dirs[0] / METRICS_PNG
+    target = out if out is not None else RunFolder(dirs[0]).metrics_png
     _check_suffix(target)
     for d in dirs:
-        if RunFolder(d).resolved_config.exists() and not RunFolder(d).metrics_csv.exists():
-            raise error(f"{d}: no {METRICS_CSV} (run `cellshrink merge {d}` first)")
+        folder = RunFolder(d)
+        if folder.resolved_config.exists() and not folder.metrics_csv.exists():
+            raise error(f"{d}: no {folder.metrics_csv.name} (run `cellshrink merge {d}` first)")
     try:
         panels = parse_panels(metrics) if metrics is not None else None
         warnings = plot_sweeps(dirs, experiments, target, panels)
@@ -81,18 +82,17 @@ def _sweeps(dirs: list[Path], experiments: list[Path], metrics: str | None, out:
 
 def _history(dirs: list[Path], states: str | None, out: Path | None) -> Path:
     from ..plot import plot_history
-    from ..sweep.layout import HISTORY_CSV, HISTORY_PNG
 
     nominals = parse_states(states) if states is not None else None
     series = []
     for d in dirs:
-        if (d / HISTORY_CSV).is_file():
+        if StateFolder(d).history.is_file():
             if nominals is not None:
                 raise error(f"--states: {d} is a state folder; --states picks states of a run folder")
-            series.append(_series(d.parent.parent, d))
+            series.append(_series(RunFolder(d.parent.parent), StateFolder(d)))
         else:
-            series += [_series(d, folder) for _, folder in state_folders(d, nominals, HISTORY_CSV)]
-    target = out if out is not None else dirs[0] / HISTORY_PNG
+            series += [_series(RunFolder(d), s.folder) for s in _select(d, nominals, HISTORY_CSV)]
+    target = out if out is not None else RunFolder(dirs[0]).history_png
     _check_suffix(target)
     try:
         plot_history(series, target)
@@ -101,73 +101,44 @@ def _history(dirs: list[Path], states: str | None, out: Path | None) -> Path:
     return target
 
 
-def _series(run_dir: Path, state_dir: Path):
+def _series(run: RunFolder, state: StateFolder):
     """A state's history with its target turgor and the v_rms tolerance (when the run folder says)."""
     import math
 
     from ..io.results import read_result
     from ..plot.history import finite_or_nan, read_series
-    from ..render import state_label
-    from ..sweep.layout import RESULT_JSON, RunFolder
 
-    result = read_result(state_dir / RESULT_JSON) or {}
+    result = read_result(state.result) or {}
     target = finite_or_nan(result.get("metrics", {}).get("turgor_target_pa"))
     tol = math.nan
-    if RunFolder(run_dir).resolved_config.is_file():
-        tol = finite_or_nan(folder_sweep(run_dir).get("steady", {}).get("v_rms_tol_m_s"))
+    if run.is_run_folder():
+        tol = finite_or_nan(_config(run).get("steady", {}).get("v_rms_tol_m_s"))
     try:
-        return read_series(state_dir / "history.csv", state_label(state_dir.name), target, tol)
+        return read_series(state.history, state.label, target, tol)
     except ValueError as err:
         raise error(str(err)) from None
 
 
-def folder_sweep(run_dir: Path) -> dict:
-    """The run folder's config.resolved.toml as plain TOML (food, sweep, steady, ...).
-
-    Read without resolving it: pictures and histories need only the states and a few labels, and
-    a folder made by an older cellshrink stays drawable when the parameter schema has grown."""
-    import tomllib
-
-    from ..sweep.layout import RunFolder
-
-    path = RunFolder(run_dir).resolved_config
-    if not path.is_file():
-        raise error(f"{run_dir}: no config.resolved.toml; is this a cellshrink run folder?")
+def _config(run: RunFolder) -> dict:
+    """The run folder's config.resolved.toml as plain TOML (food, sweep, steady, ...), not resolved:
+    pictures and histories need only the states and a few labels (:mod:`cellshrink.io.run_folder`)."""
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-        states = [float(x) for x in data["sweep"]["states"]]
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError, TypeError, ValueError) as err:
-        raise error(f"{path}: not a readable run config ({str(err).splitlines()[0] if str(err) else err})") from None
-    return {**data, "states": states}
+        run.nominals()
+        return run.config()
+    except RunFolderError as err:
+        raise error(str(err)) from None
 
 
-def state_folders(run_dir: Path, nominals: list[float] | None, need: str,
-                  defaults: tuple[float, ...] | None = None) -> list[tuple[str, Path]]:
-    """``(label, state folder)`` of the states of ``run_dir`` that have the file ``need``.
-
-    ``nominals``: exactly these (each must be in the sweep and have the file); else those of
-    ``defaults`` that have it, or if none do, every state that has it."""
-    from ..render import state_label
-    from ..sweep.layout import RunFolder, state_folder_name
-
-    states = folder_sweep(run_dir)["states"]
-    folder = RunFolder(run_dir)
-    cases = [(i, x, folder.state(i, x).path) for i, x in enumerate(states)]
-    if nominals is not None:
-        picked = []
-        for x in nominals:
-            match = [c for c in cases if abs(c[1] - x) < 1e-9]
-            if not match:
-                raise error(f"--states: {x:g} is not in the sweep; allowed: " + ", ".join(f"{s:g}" for s in states))
-            if not (match[0][2] / need).is_file():
-                raise error(f"--states {x:g}: {run_dir}/states/{match[0][2].name} has no {need} (not finished?)")
-            picked += [c for c in match if c not in picked]
-    else:
-        have = [c for c in cases if (c[2] / need).is_file()]
-        picked = [c for c in have if defaults and any(abs(c[1] - x) < 1e-9 for x in defaults)] or have
-        if not picked:
-            raise error(f"{run_dir}: no state has a {need} yet")
-    return [(state_label(state_folder_name(i, x)), path) for i, x, path in picked]
+def _select(run_dir: Path, nominals: list[float] | None, need: str,
+            defaults: tuple[float, ...] | None = None) -> list[StateEntry]:
+    """The states of ``run_dir`` that have the file ``need`` (:meth:`RunFolder.select`), a one-line
+    error naming ``--states`` when a chosen state is not in the sweep or lacks the file."""
+    run = RunFolder(run_dir)
+    _config(run)
+    try:
+        return run.select(nominals, need, defaults)
+    except RunFolderError as err:
+        raise error(f"--states: {err}" if nominals is not None else str(err)) from None
 
 
 @app.command()
@@ -192,8 +163,6 @@ def render(
 
     Each picture shows the state's final particles: the wall surface, and a mid-plane section with fluid (coloured by pressure) and wall. The montage puts the states on one length scale.
     """
-    from ..sweep.layout import FINAL, MONTAGE_PNG, STATE_PNG
-
     level = verbosity(quiet, verbose)
     if axis not in AXES:
         raise error(f"--axis {axis!r}: allowed: {', '.join(AXES)}")
@@ -202,61 +171,60 @@ def render(
     if out is not None:
         _check_suffix(out)
     nominals = parse_states(states) if states is not None else None
-    need = f"{FINAL}.vtp" if ovito else f"{FINAL}.vtu"
-    picked = state_folders(run_dir, nominals, need, None if nominals else FIGURE_4)
+    picked = _select(run_dir, nominals, FINAL_VTP if ovito else FINAL_VTU, None if nominals else FIGURE_4)
     if ovito:
         written = _render_ovito(picked, out)
     else:
-        montage = out if out is not None else run_dir / MONTAGE_PNG
-        pictures = [(out.with_name(f"{out.stem}_{d.name}{out.suffix}") if out is not None else d / STATE_PNG)
-                    for _, d in picked]
-        written = _render_matplotlib(run_dir, picked, pictures, montage if len(picked) > 1 else None, axis,
-                                     columns)
+        montage = out if out is not None else RunFolder(run_dir).montage_png
+        pictures = [(out.with_name(f"{out.stem}_{s.folder.name}{out.suffix}") if out is not None
+                     else s.folder.picture) for s in picked]
+        written = _render_matplotlib(RunFolder(run_dir), picked, pictures, montage if len(picked) > 1 else None,
+                                     axis, columns)
     for path in written:
         say(f"wrote {path}", level)
 
 
-def _render_matplotlib(run_dir: Path, picked, pictures: list[Path], montage: Path | None, axis: str,
-                       columns: int) -> list[Path]:
+def _render_matplotlib(run: RunFolder, picked: list[StateEntry], pictures: list[Path], montage: Path | None,
+                       axis: str, columns: int) -> list[Path]:
     """Read every state first (bad input writes nothing), then draw and save."""
     from ..plot.common import output_format, save_atomic
     from ..render import make_montage_figure, make_state_figure, read_state
 
-    measured = _measured_moisture(run_dir)
+    measured = _measured_moisture(run)
     try:
-        cells = [(label, read_state(d / "final.vtu")) for label, d in picked]
-        for (label, cell), (_, d), path in zip(cells, picked, pictures):
-            x = measured.get(int(d.name.split("_")[0]))
+        dumps = [(s.label, read_state(s.folder.final_vtu)) for s in picked]
+        for (label, dump), s, path in zip(dumps, picked, pictures):
+            x = measured.get(s.index)
             title = f"{label} (nominal; measured X/X0 = {x:.3f})" if x is not None else label
-            save_atomic(make_state_figure(cell, title=title, axis=axis), path, output_format(path))
+            save_atomic(make_state_figure(dump, title=title, axis=axis), path, output_format(path))
         if montage is None:
             return pictures
-        title = f"{folder_sweep(run_dir).get('food', 'the')} cell"
-        save_atomic(make_montage_figure(cells, columns=columns, title=title, axis=axis), montage,
+        title = f"{_config(run).get('food', 'the')} cell"
+        save_atomic(make_montage_figure(dumps, columns=columns, title=title, axis=axis), montage,
                     output_format(montage))
     except ValueError as err:
         raise error(str(err)) from None
     return pictures + [montage]
 
 
-def _measured_moisture(run_dir: Path) -> dict[int, float]:
+def _measured_moisture(run: RunFolder) -> dict[int, float]:
     """state index -> measured X/X0 of metrics.csv (empty if there is none or it is not normalised)."""
     import math
 
     from ..io.results import read_metrics_csv
 
     try:
-        frame = read_metrics_csv(run_dir / "metrics.csv")
+        frame = read_metrics_csv(run.metrics_csv)
         return {int(i): float(x) for i, x in zip(frame["state_index"], frame["x_over_x0"]) if math.isfinite(x)}
     except (OSError, KeyError, ValueError):
         return {}
 
 
-def _render_ovito(picked, out: Path | None) -> list[Path]:
+def _render_ovito(picked: list[StateEntry], out: Path | None) -> list[Path]:
     from ..render.ovito import OvitoUnavailable, render_ovito
 
-    pairs = [(d / "final.vtp", out.with_name(f"{out.stem}_{d.name}{out.suffix}") if out is not None
-              else d / "final_ovito.png") for _, d in picked]
+    pairs = [(s.folder.final_vtp, out.with_name(f"{out.stem}_{s.folder.name}{out.suffix}") if out is not None
+              else s.folder.ovito_picture) for s in picked]
     try:
         return render_ovito(pairs)
     except OvitoUnavailable as err:

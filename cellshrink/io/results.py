@@ -1,7 +1,7 @@
 """Result files of a sweep: state results (JSON), the metrics table (CSV), checkpoints, dumps.
 
 Functions take the paths they write; the names of a run folder's files are those of
-:mod:`cellshrink.sweep.layout`. All writes are atomic (temp file + rename), so a reader sees
+:mod:`cellshrink.io.run_folder`. All writes are atomic (temp file + rename), so a reader sees
 either the old or the new file. JSON holds non-finite floats as ``null``. metrics.csv is written by
 pandas: floats in their shortest exact form (the same text as ``repr``, so they read back bit for
 bit), ``nan`` for a missing value, ``true``/``false`` for ``converged``.

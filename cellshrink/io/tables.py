@@ -9,15 +9,14 @@ from __future__ import annotations
 
 import io
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from ..sweep.layout import METRICS_CSV, RESOLVED_CONFIG
 from .results import METRIC_COLUMNS
+from .run_folder import METRICS_CSV, RunFolder
 
 #: Columns of ``metrics.csv`` the figure needs (the file may carry more).
 METRICS_REQUIRED_COLUMNS = (
@@ -120,15 +119,10 @@ def _bool_column(df: pd.DataFrame, column: str, path: Path) -> pd.Series:
 
 
 def _sweep_label(directory: Path) -> str:
-    config = directory / RESOLVED_CONFIG
-    if not config.is_file():
+    folder = RunFolder(directory)
+    if not folder.is_run_folder():
         return directory.resolve().name or str(directory)
-    try:
-        with config.open("rb") as fh:
-            cfg = tomllib.load(fh)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        first = str(exc).strip().splitlines()[0]
-        raise ValueError(f"{config}: not valid TOML ({first})") from None
+    cfg = folder.config()  # RunFolderError, a ValueError naming the file, if it is unreadable
     food = cfg.get("food")
     if isinstance(food, str) and food.strip():
         return food.strip()

@@ -8,8 +8,9 @@
 * :func:`render_montage` -- several states side by side on one common length scale
   (identical axis limits in every panel, so shrinkage is visible) and one pressure
   colour scale, labelled with X/X0.
-* :func:`read_state`, :func:`list_states`, :func:`make_section` -- the readers and the
-  geometry the figures are built from.
+* :func:`read_state`, :func:`make_section` -- the reader of a dump (a :class:`StateDump`) and
+  the geometry the figures are built from; a run folder's states and their ``final.vtu`` are
+  found by :class:`cellshrink.io.run_folder.RunFolder`.
 * :mod:`.ovito` -- the optional OVITO rendering of ``cellshrink render --ovito``.
 
 The section plane's normal is ``z`` by default: a drying cell stays close to a sphere,
@@ -21,24 +22,22 @@ Figures are built on a bare Agg canvas (no pyplot, so the caller's backend is ne
 changed), rendered into memory and written atomically (``cellshrink.io.atomic``), as
 PNG or PDF chosen by the suffix.  Problems raise ``ValueError`` with a one-line message.
 
-Modules: :mod:`.reading` (dumps and run folders), :mod:`.section` (section geometry),
+Modules: :mod:`.reading` (dumps), :mod:`.section` (section geometry),
 :mod:`.draw` (look and drawing helpers), :mod:`.figures` (the figures), :mod:`.ovito`.
 """
 
 from .draw import _WALL_PARTICLE_COLOUR  # noqa: F401  (tests read the wall colour)
 from .figures import make_montage_figure, make_state_figure, render_montage, render_state
-from .reading import CellState, list_states, read_state, state_label
+from .reading import StateDump, read_state
 from .section import Section, make_section
 
 __all__ = [
-    "CellState",
     "Section",
-    "list_states",
+    "StateDump",
     "make_montage_figure",
     "make_section",
     "make_state_figure",
     "read_state",
     "render_montage",
     "render_state",
-    "state_label",
 ]

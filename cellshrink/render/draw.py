@@ -16,7 +16,8 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from .reading import _KPA, _STATE_DIR, _UM, CellState, state_label
+from ..io.run_folder import state_label
+from .reading import _KPA, _UM, StateDump
 from .section import Section
 
 _DPI = 150
@@ -44,7 +45,7 @@ def _camera(elev_deg: float, azim_deg: float):
     return eye, right, up
 
 
-def _shaded_triangles(state: CellState, view):
+def _shaded_triangles(state: StateDump, view):
     """Front-facing wall triangles (µm) and their flat-shaded RGB colours.
 
     The light comes from the viewer's upper left (fixed relative to the camera).
@@ -75,7 +76,7 @@ def _add_3d_axes(fig: Figure, rect):
         return fig.add_axes(rect, projection="3d", proj_type="ortho")
 
 
-def _draw_surface(ax, state: CellState, limits: np.ndarray, view, *, small: bool = False) -> None:
+def _draw_surface(ax, state: StateDump, limits: np.ndarray, view, *, small: bool = False) -> None:
     verts, rgb = _shaded_triangles(state, view)
     coll = Poly3DCollection(verts, facecolors=rgb, edgecolors=rgb, linewidths=0.25)
     ax.add_collection3d(coll)
@@ -96,7 +97,7 @@ def _draw_surface(ax, state: CellState, limits: np.ndarray, view, *, small: bool
     ax.set_zlabel("z (µm)", fontsize=fs, labelpad=lp)
 
 
-def _pressure_norm(states: Sequence[CellState], pressure_range_kpa):
+def _pressure_norm(states: Sequence[StateDump], pressure_range_kpa):
     """(norm, cmap name, colourbar extend) for the fluid pressure in kPa.
 
     Default range: 0.5th..99.5th percentile of the fluid pressures of all ``states``;
@@ -128,7 +129,7 @@ def _pressure_norm(states: Sequence[CellState], pressure_range_kpa):
     return Normalize(vmin=lo, vmax=hi), _SEQUENTIAL_CMAP, extend
 
 
-def _draw_section(ax, state: CellState, sec: Section, norm, cmap: str, limits2d: np.ndarray,
+def _draw_section(ax, state: StateDump, sec: Section, norm, cmap: str, limits2d: np.ndarray,
                   *, small: bool = False):
     """Fluid discs coloured by pressure, wall discs, the wall outline; returns the fluid collection."""
     fluid = sec.in_slab & state.fluid
@@ -172,7 +173,7 @@ def _draw_section(ax, state: CellState, sec: Section, norm, cmap: str, limits2d:
     return fcoll
 
 
-def _cube_limits(states: Sequence[CellState], margin: float = 0.04) -> np.ndarray:
+def _cube_limits(states: Sequence[StateDump], margin: float = 0.04) -> np.ndarray:
     """(3, 2) equal-length axis limits in µm enclosing the walls of all ``states``."""
     lo = np.min([s.points[s.wall].min(axis=0) for s in states], axis=0) * _UM
     hi = np.max([s.points[s.wall].max(axis=0) for s in states], axis=0) * _UM
@@ -181,7 +182,7 @@ def _cube_limits(states: Sequence[CellState], margin: float = 0.04) -> np.ndarra
     return np.stack([centre - half, centre + half], axis=1)
 
 
-def _square_limits(sections: Sequence[Section], states: Sequence[CellState], margin: float = 0.06) -> np.ndarray:
+def _square_limits(sections: Sequence[Section], states: Sequence[StateDump], margin: float = 0.06) -> np.ndarray:
     """(2, 2) equal-length in-plane limits in µm enclosing the wall outlines and slab particles."""
     pts = []
     for sec in sections:
@@ -208,7 +209,8 @@ def _check_view(view) -> tuple[float, float]:
 
 def _default_title(path: Path) -> str:
     parent = path.parent.name
-    return state_label(parent) if _STATE_DIR.match(parent) else path.name
+    label = state_label(parent)  # the state folder's "X/X0 = 0.50", else the file's name
+    return label if label != parent else path.name
 
 
 def _colourbar(fig: Figure, mappable, cax, extend: str, fontsize: str):

@@ -17,12 +17,12 @@ from .draw import (_DPI, _VIEW, _add_3d_axes, _check_view, _colourbar, _cube_lim
                    _draw_section, _draw_surface, _pressure_norm, _section_legend,
                    _square_limits)
 from ..plot.common import output_format, save_atomic
-from .reading import _KPA, _UM, CellState, read_state
+from .reading import _KPA, _UM, StateDump, read_state
 from .section import make_section
 
 
 def make_state_figure(
-    state: CellState,
+    state: StateDump,
     *,
     title: str | None = None,
     axis: str = "z",
@@ -97,7 +97,7 @@ def render_state(
 
 
 def make_montage_figure(
-    states: Sequence[tuple[str, CellState]],
+    states: Sequence[tuple[str, StateDump]],
     *,
     columns: int = 4,
     title: str | None = None,
@@ -180,7 +180,7 @@ def render_montage(
 ) -> Path:
     """Draw several states on one common length scale into ``output_path``.
 
-    ``state_vtus``: ``(label, vtu_path)`` pairs, e.g. from :func:`list_states`, drawn in
+    ``state_vtus``: ``(label, vtu_path)`` pairs, e.g. of a run folder's states, drawn in
     order, ``columns`` states per row; each state is a block of its wall surface (3-D,
     top) and its section (bottom), as in :func:`render_state`, labelled ``label``.  All
     3-D panels share the same axis limits (a cube around every wall), all sections the

@@ -1,12 +1,10 @@
-"""Reading a cellshrink ``.vtu`` dump into the arrays the pictures need, and finding a run
-folder's states."""
+"""Reading a cellshrink ``.vtu`` dump into the arrays the pictures need (a run folder's states
+and their dumps are found by :class:`cellshrink.io.run_folder.RunFolder`)."""
 
 from __future__ import annotations
 
 import math
 import os
-import re
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,11 +12,10 @@ import numpy as np
 
 _UM = 1e6  # metres -> micrometres
 _KPA = 1e-3  # pascals -> kilopascals
-_STATE_DIR = re.compile(r"^\d+_x(\d+(?:\.\d+)?)$")
 
 
 @dataclass(frozen=True, eq=False)
-class CellState:
+class StateDump:
     """The arrays of one dump that the pictures need (SI units).
 
     ``points`` (N, 3) m; ``type`` (N,) int, 0 fluid / 1 wall; ``pressure`` (N,) Pa;
@@ -88,7 +85,7 @@ def _mesh_volume(points: np.ndarray, triangles: np.ndarray) -> float:
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum()) / 6.0
 
 
-def read_state(path: str | os.PathLike) -> CellState:
+def read_state(path: str | os.PathLike) -> StateDump:
     """Read the arrays of a cellshrink ``.vtu`` dump (``final.vtu`` or a snapshot).
 
     Raises ValueError (one line, naming the file) if the file is missing, is not a
@@ -147,31 +144,4 @@ def read_state(path: str | os.PathLike) -> CellState:
     tv = mesh.field_data.get("TimeValue") if mesh.field_data else None
     if tv is not None and np.size(tv):
         time = float(np.asarray(tv).reshape(-1)[0])
-    return CellState(path, points, kind, pressure, triangles, spacing, time)
-
-
-def state_label(folder_name: str) -> str:
-    """Label of a state folder: ``"05_x0.50"`` -> ``"X/X0 = 0.50"`` (other names unchanged)."""
-    m = _STATE_DIR.match(folder_name)
-    return f"X/X0 = {m.group(1)}" if m else folder_name
-
-
-def list_states(run_dir: str | os.PathLike, labels: Sequence[str] | None = None) -> list[tuple[str, Path]]:
-    """The ``(label, final.vtu)`` pairs of a run folder, sorted by state folder name.
-
-    Looks for ``run_dir/states/*/final.vtu``; labels come from the folder names
-    (:func:`state_label`) unless ``labels`` gives one per state found.
-    """
-    run_dir = Path(run_dir)
-    states_dir = run_dir / "states"
-    if not states_dir.is_dir():
-        raise ValueError(f"{run_dir}: no 'states' folder (not a cellshrink run folder?)")
-    found = sorted((p for p in states_dir.glob("*/final.vtu") if p.is_file()), key=lambda p: p.parent.name)
-    if not found:
-        raise ValueError(f"{states_dir}: no state has a final.vtu")
-    if labels is None:
-        return [(state_label(p.parent.name), p) for p in found]
-    labels = [str(s) for s in labels]
-    if len(labels) != len(found):
-        raise ValueError(f"{states_dir}: {len(labels)} labels given for {len(found)} states")
-    return list(zip(labels, found))
+    return StateDump(path, points, kind, pressure, triangles, spacing, time)

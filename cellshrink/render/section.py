@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .reading import _UM, CellState
+from .reading import _UM, StateDump
 
 _AXES = ("x", "y", "z", "thin")
 
@@ -49,7 +49,7 @@ class Section:
         return bool(len(self.loops)) and sum(len(lp) for lp in self.loops) == len(self.segments)
 
 
-def _plane_frame(state: CellState, axis: str):
+def _plane_frame(state: StateDump, axis: str):
     """(u, w, normal, use lab offset, axis labels, description) for a section axis."""
     eye = np.eye(3)
     if axis == "z":
@@ -71,7 +71,7 @@ def _plane_frame(state: CellState, axis: str):
     raise ValueError(f"section axis must be one of {', '.join(_AXES)}, got {axis!r}")
 
 
-def make_section(state: CellState, axis: str = "z", thickness: float | None = None) -> Section:
+def make_section(state: StateDump, axis: str = "z", thickness: float | None = None) -> Section:
     """The section of ``state`` by the plane through the wall centroid normal to ``axis``.
 
     ``axis``: "x", "y", "z" or "thin" (the wall's smallest principal axis).

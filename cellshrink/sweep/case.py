@@ -27,7 +27,7 @@ from ..io import results as rio
 from . import chain
 from .cases import StateCase, expand_states, is_drying_path
 from .display import closing_line, now_iso
-from .layout import (DUMP_EXTENSIONS, FINAL, FAILURE, FINAL_PARTICLES_NPZ, RunFolder, StateFolder, snap_stem,
+from ..io.run_folder import (DUMP_EXTENSIONS, FINAL, FAILURE, FINAL_PARTICLES_NPZ, RunFolder, StateFolder, snap_stem,
                      snap_step, temp_files)
 from .output import remove_files
 from .progress import ProgressTracker

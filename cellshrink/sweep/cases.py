@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from ..config import RunConfig, config_hash
 from ..engine.targets import buckles, start_mode, turgor_target
-from .layout import state_folder_name
+from ..io.run_folder import state_folder_name
 
 
 @dataclass(frozen=True)

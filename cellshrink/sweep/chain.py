@@ -24,7 +24,7 @@ import numpy as np
 from ..config import RunConfig
 from ..io import results as rio
 from .cases import StateCase, expand_states, state_digests
-from .layout import CHECKPOINT_NPZ, FINAL_PARTICLES_NPZ, RunFolder, StateFolder
+from ..io.run_folder import CHECKPOINT_NPZ, FINAL_PARTICLES_NPZ, RunFolder, StateFolder
 
 
 class Blocked(RuntimeError):

@@ -24,7 +24,7 @@ from .case import CaseOutcome, run_case, write_failure
 from .cases import StateCase, expand_states, slowest_first, state_digest
 from .chain import dependencies, parallel_width
 from .display import ProgressDisplay, closing_line
-from .layout import RunFolder
+from ..io.run_folder import RunFolder
 
 _STOP_SIGNAL: list[int] = []  # signal numbers received in this process
 

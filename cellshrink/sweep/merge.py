@@ -21,12 +21,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import __version__
-from ..config import ConfigError, RunConfig, resolve_config
+from ..config import ConfigError, RunConfig, resolve_data
 from ..io import results as rio
+from ..io.run_folder import METRICS_CSV, RunFolder, RunFolderError
 from .cases import StateCase, expand_states
 from .chain import missing_reason, records
 from .display import now_iso
-from .layout import METRICS_CSV, RESOLVED_CONFIG, RunFolder
 from .output import remove_stale_run_temps, retry_removed
 
 
@@ -70,10 +70,12 @@ def folder_lock(root: Path):
 def folder_config(out_dir: Path) -> RunConfig:
     """The run folder's own resolved config; NotARunFolder if it has none or it does not resolve."""
     folder = RunFolder(out_dir)
-    if not folder.resolved_config.exists():
-        raise NotARunFolder(f"{out_dir}: no {RESOLVED_CONFIG}; is this a cellshrink run folder?")
     try:
-        return resolve_config(folder.resolved_config)
+        data = folder.config()
+    except RunFolderError as err:
+        raise NotARunFolder(str(err)) from None
+    try:
+        return resolve_data(data, folder.resolved_config)
     except ConfigError as err:
         raise NotARunFolder(f"{err} (the run folder's own config)") from None
 

@@ -10,13 +10,12 @@ the checkpoint interval -- may differ between invocations.
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Any, Callable
 
 from ..config import RunConfig, resolved_toml
 from ..io.atomic import atomic_write_text
-from .layout import RESOLVED_CONFIG, RunFolder
+from ..io.run_folder import RESOLVED_CONFIG, RunFolder, RunFolderError
 
 # per-invocation resources: they never change a result or a file of the run folder
 RESOURCE_KEYS = ("output.threads_per_worker", "output.checkpoint_every_s")
@@ -70,17 +69,15 @@ def folder_differences(run_config: RunConfig, out_dir: Path) -> tuple[list[str] 
     FolderConflict if the folder's config cannot be read, or the folder is not empty and has
     no config (not a run folder)."""
     folder = RunFolder(out_dir)
-    path = folder.resolved_config
-    if not path.exists():
+    if not folder.resolved_config.exists():
         if folder.root.is_dir() and any(folder.root.iterdir()):
             raise FolderConflict(f"{out_dir}: not empty and not a cellshrink run folder (no {RESOLVED_CONFIG}); "
                                  "use --force to write into it or choose another --out")
         return None, False
     try:
-        old = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
-        raise FolderConflict(f"{path}: unreadable ({str(err).splitlines()[0] if str(err) else type(err).__name__});"
-                             " use --force to replace it or choose another --out") from None
+        old = folder.config()
+    except RunFolderError as err:
+        raise FolderConflict(f"{err}; use --force to replace it or choose another --out") from None
     new = run_config.to_toml_dict()
     a, b = flatten(old), flatten(new)
     return config_differences(old, new), any(a.get(k) != b.get(k) for k in RESOURCE_KEYS)
@@ -104,7 +101,7 @@ def prepare_output(run_config: RunConfig, out_dir: Path, *, force: bool = False)
     if diffs and not force:
         raise FolderConflict(f"{out_dir}: made with another config ({_listed(diffs)}); "
                              "use --force to replace it or choose another --out")
-    folder.states.mkdir(parents=True, exist_ok=True)
+    folder.states_dir.mkdir(parents=True, exist_ok=True)
     remove_stale_run_temps(folder)
     if diffs is None or diffs or resources:
         retry_removed(lambda: atomic_write_text(folder.resolved_config, resolved_toml(run_config)))
