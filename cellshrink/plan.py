@@ -14,6 +14,7 @@ from . import theory
 from .config import RunConfig
 from .engine.targets import compressed
 from .params import CONTAINMENT_RATIO, NEAR_REST
+from .sweep.progress import estimated_sim_time
 
 # γΔt/m_w of the implicit dashpot measured stable (the symmetric sweep ran clean up to 7.9; D11)
 DASHPOT_NUMBER_SAFE = 4.0
@@ -43,13 +44,6 @@ class StatePlan:
 
     def to_dict(self) -> dict:
         return asdict(self)
-
-
-def estimated_sim_time(steady, window: float) -> float:
-    """Simulated time a state is expected to need: ``min_windows + 1`` steady-state windows (the
-    first windows fill the comparison, then one more to agree). Used for the step estimate here and
-    the ETA of the progress display."""
-    return (steady.min_windows + 1) * window
 
 
 @dataclass

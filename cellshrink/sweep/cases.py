@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from ..config import RunConfig, config_hash
 from ..engine.targets import buckles, start_mode, turgor_target
-from ..io.run_folder import state_folder_name
+from ..io.run_folder import same_nominal, state_folder_name
 
 
 @dataclass(frozen=True)
@@ -99,7 +99,7 @@ def select_indices(run_config: RunConfig, *, index: int | None = None,
     if nominals is not None:
         picked = []
         for x in nominals:
-            match = [i for i, s in enumerate(run_config.states) if abs(s - x) < 1e-9]
+            match = [i for i, s in enumerate(run_config.states) if same_nominal(s, x)]
             if not match:
                 raise ValueError(f"--states: {x:g} is not in the sweep; allowed: "
                                  + ", ".join(f"{s:g}" for s in run_config.states))

@@ -7,8 +7,8 @@ A criterion's *distance* is change / tolerance: at or below 1 it is met.
 
 The estimate of the time left is the one ``cellshrink validate`` prints, turned into wall time:
 a state is expected to need about ``min_windows + 1`` windows of simulated time
-(:func:`cellshrink.plan.estimated_sim_time`); the wall time per simulated second so far gives the
-rest. It is an estimate: a state that has not settled by then needs more windows (the ETA is then
+(:func:`estimated_sim_time`, which the step estimate of :mod:`cellshrink.plan` uses too); the wall
+time per simulated second so far gives the rest. It is an estimate: a state that has not settled by then needs more windows (the ETA is then
 unknown, shown as "?"), and ``steady.max_steps`` caps the run.
 """
 
@@ -18,7 +18,13 @@ import math
 import time
 from dataclasses import asdict, dataclass
 
-from ..plan import estimated_sim_time
+
+def estimated_sim_time(steady, window: float) -> float:
+    """Simulated time a state is expected to need: ``min_windows + 1`` steady-state windows (the
+    first windows fill the comparison, then one more to agree). Used for the step estimate of
+    ``cellshrink validate`` and the ETA of the progress display."""
+    return (steady.min_windows + 1) * window
+
 
 #: steady-state criteria: key of run.changes -> (tolerance attribute of params.steady, short label)
 CRITERIA = {

@@ -90,7 +90,7 @@ def test_distances_are_change_over_tolerance():
 def test_eta_from_simulated_time_against_the_estimate(monkeypatch):
     """ETA = (estimated simulated time - t) / (simulated time per wall second so far), capped by the
     step budget; unknown ('?') once past the estimate."""
-    from cellshrink.plan import estimated_sim_time
+    from cellshrink.sweep.progress import estimated_sim_time
     from cellshrink.sweep import progress as mod
 
     tracker = ProgressTracker(0, "state 00", CONFIG.params)
