@@ -21,6 +21,7 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 
 from .atomic import atomic_write_text, atomic_writer
+from .columns import COLUMNS, names
 from .vtk import ParticleFrame, write_pvd, write_vtp, write_vtu
 
 __all__ = ["write_pvd", "write_snapshot", "snapshot_frame", "write_json", "read_json", "read_result",
@@ -30,62 +31,14 @@ __all__ = ["write_pvd", "write_snapshot", "snapshot_frame", "write_json", "read_
 
 CHECKPOINT_HASH_KEY = "cellshrink_config_hash"
 
-# metrics.csv: (column, source) — source is 'metrics', 'stats', 'result' or 'derived'
-METRIC_COLUMNS: tuple[tuple[str, str], ...] = (
-    ("state_index", "result"),
-    ("state_nominal", "result"),
-    ("x_over_x0", "derived"),
-    ("converged", "result"),
-    ("status", "result"),
-    ("steps", "stats"),
-    ("sim_time_s", "stats"),
-    ("wall_time_s", "stats"),
-    ("fluid_mass_kg", "metrics"),
-    ("turgor_pa", "metrics"),
-    ("turgor_window_pa", "metrics"),
-    ("turgor_target_pa", "metrics"),
-    ("pressure_interior_pa", "metrics"),
-    ("volume_m3", "metrics"),
-    ("surface_area_m2", "metrics"),
-    ("section_area_m2", "metrics"),
-    ("section_perimeter_m", "metrics"),
-    ("diameter_eq_m", "metrics"),
-    ("section_diameter_eq_m", "metrics"),
-    ("feret_m", "metrics"),
-    ("sphericity", "metrics"),
-    ("roundness", "metrics"),
-    ("section_circularity", "metrics"),
-    ("section_roundness_imagej", "metrics"),
-    ("section_aspect_ratio", "metrics"),
-    ("section_major_m", "metrics"),
-    ("section_minor_m", "metrics"),
-    ("section_compactness", "metrics"),
-    ("section_solidity", "metrics"),
-    ("section_loops", "metrics"),
-    ("section_holes", "metrics"),
-    ("wall_off_fluid", "metrics"),
-    ("fluid_pair_min", "metrics"),
-    ("fluid_paired", "metrics"),
-    ("area_surface_norm", "derived"),
-    ("area_section_norm", "derived"),
-    ("diameter_norm", "derived"),
-    ("perimeter_norm", "derived"),
-    ("n_fluid", "stats"),
-    ("n_wall", "stats"),
-    ("particle_steps_per_s", "stats"),
-    ("dt_s", "stats"),
-    ("dt_limiter", "stats"),
-)
+# metrics.csv: (column, source) in CSV order; the columns, their units and definitions are
+# cellshrink.io.columns (source: 'metrics', 'stats', 'result' or 'derived')
+METRIC_COLUMNS: tuple[tuple[str, str], ...] = tuple((c.name, c.source) for c in COLUMNS)
 # integer columns (written without a decimal point; ``nan`` where missing)
-INT_COLUMNS = ("state_index", "steps", "section_loops", "section_holes", "n_fluid", "n_wall")
-TEXT_COLUMNS = ("status", "dt_limiter")
+INT_COLUMNS = names(kind="int")
+TEXT_COLUMNS = names(kind="text")
 # *_norm column -> metric divided by the fresh state's value
-NORMALISED = {
-    "area_surface_norm": "surface_area_m2",
-    "area_section_norm": "section_area_m2",
-    "diameter_norm": "diameter_eq_m",
-    "perimeter_norm": "section_perimeter_m",
-}
+NORMALISED = {c.name: c.of for c in COLUMNS if c.of is not None}
 
 
 def to_jsonable(value: Any) -> Any:

@@ -12,42 +12,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..io.columns import COLUMNS, default_panels
 from ..io.tables import EXPERIMENT_METRICS
 
 # metric -> (name in titles and legends, y label, factor from SI to the drawn unit,
-#            exponent n of the isotropic law (X/X0)^n or None)
-_AREA, _DIAM, _PERIM = r"area ratio $A/A_0$ (–)", r"diameter ratio $D/D_0$ (–)", r"perimeter ratio $P/P_0$ (–)"
-METRIC_LOOK: dict[str, tuple[str, str, float, float | None]] = {
-    "area_section_norm": ("section area", _AREA, 1.0, 2.0 / 3.0),
-    "area_surface_norm": ("surface area", _AREA, 1.0, 2.0 / 3.0),
-    "diameter_norm": ("equivalent diameter", _DIAM, 1.0, 1.0 / 3.0),
-    "perimeter_norm": ("section perimeter", _PERIM, 1.0, 1.0 / 3.0),
-    "turgor_pa": ("turgor pressure", "turgor (kPa)", 1e-3, None),
-    "turgor_target_pa": ("target turgor", "turgor (kPa)", 1e-3, None),
-    "pressure_interior_pa": ("interior pressure", "pressure (kPa)", 1e-3, None),
-    "fluid_mass_kg": ("fluid mass", "mass (ng)", 1e12, None),
-    "volume_m3": ("volume", "volume (pL)", 1e15, None),
-    "surface_area_m2": ("surface area", "area (µm²)", 1e12, None),
-    "section_area_m2": ("section area", "area (µm²)", 1e12, None),
-    "section_perimeter_m": ("section perimeter", "length (µm)", 1e6, None),
-    "diameter_eq_m": ("equivalent diameter", "length (µm)", 1e6, None),
-    "section_diameter_eq_m": ("section equivalent diameter", "length (µm)", 1e6, None),
-    "feret_m": ("Feret diameter", "length (µm)", 1e6, None),
-    "section_major_m": ("ellipse major axis", "length (µm)", 1e6, None),
-    "section_minor_m": ("ellipse minor axis", "length (µm)", 1e6, None),
-    "sphericity": ("sphericity", "sphericity (–)", 1.0, None),
-    "roundness": ("roundness 4πA/P²", "roundness (–)", 1.0, None),
-    "section_circularity": ("circularity 4πA/P²", "circularity (–)", 1.0, None),
-    "section_roundness_imagej": ("roundness (ImageJ)", "roundness (–)", 1.0, None),
-    "section_aspect_ratio": ("aspect ratio", "aspect ratio (–)", 1.0, None),
-    "section_compactness": ("compactness", "compactness (–)", 1.0, None),
-    "section_solidity": ("solidity", "solidity (–)", 1.0, None),
-    "section_loops": ("section loops", "loops (count)", 1.0, None),
-    "section_holes": ("section holes", "holes (count)", 1.0, None),
-}
+#            exponent n of the isotropic law (X/X0)^n or None): the look of cellshrink.io.columns
+METRIC_LOOK: dict[str, tuple[str, str, float, float | None]] = {c.name: c.look for c in COLUMNS if c.look}
 # dimensionless shape ratios whose largest value (a sphere, a disc) is 1: their axes reach 1
-UNIT_RATIOS = {"sphericity", "roundness", "section_circularity", "section_roundness_imagej",
-               "section_compactness", "section_solidity"}
+UNIT_RATIOS = {c.name for c in COLUMNS if c.reaches_one}
 LINE_STYLES = ("-", "--", ":", "-.")
 STYLE_NAMES = {"-": "solid", "--": "dashed", ":": "dotted", "-.": "dash-dot"}
 
@@ -87,7 +59,7 @@ def panel_for(metrics: tuple[str, ...]) -> Panel:
     return Panel(metrics, " and ".join(look(m)[0] for m in metrics))
 
 
-DEFAULT_SPEC = "area_section_norm+area_surface_norm,diameter_norm,perimeter_norm,turgor_pa"
+DEFAULT_SPEC = ",".join("+".join(panel) for panel in default_panels())  # the panels of cellshrink.io.columns
 
 
 def parse_panels(spec: str, option: str = "--metrics") -> list[Panel]:
