@@ -14,13 +14,16 @@ Modules: ``records`` (the SectionMetrics and ShapeMetrics records and their
 flat forms ``measure_to_dict``, ``sections_to_dicts``), ``sections`` (the cut
 of the mesh by a plane into closed loops), ``planar`` (convex hull and Feret
 diameter, second moments of area, fitted ellipse) and ``shape``
-(``measure_section``, ``measure_shape``); every public name is re-exported here.
+(``measure_section``, ``measure_shape``, ``volume_centroid``); every public name is
+re-exported here. The pictures of :mod:`cellshrink.render` draw the same cut (``plane_cut``)
+through the same centroid.
 """
 
 from __future__ import annotations
 
-from . import records, shape
+from . import records, sections, shape
 from .records import SectionMetrics, ShapeMetrics, measure_to_dict, sections_to_dicts
-from .shape import measure_section, measure_shape
+from .sections import PlaneCut, plane_cut
+from .shape import measure_section, measure_shape, volume_centroid
 
-__all__ = [*records.__all__, *shape.__all__]
+__all__ = [*records.__all__, *sections.__all__, *shape.__all__]

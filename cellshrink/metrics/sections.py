@@ -3,13 +3,19 @@
 The plane's orthonormal basis, the mesh edges each crossed triangle's segment
 starts and ends on, the chaining of the segments into closed loops (islands and
 holes) with their crossing points in the plane's 2-D coordinates, and the loop
-label of every segment. The measures of a section are in :mod:`.shape`.
+label of every segment. :func:`plane_cut` is the cut the metrics measure and the
+pictures of :mod:`cellshrink.render` draw. The measures of a section are in
+:mod:`.shape`.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numba import njit
+
+__all__ = ["PlaneCut", "plane_cut"]
 
 
 @njit(cache=True)
@@ -88,11 +94,51 @@ def _chain_segments(key_start, key_end):
     return nxt
 
 
-def _section_segments(t, rel):
-    """Segments of the section: start points ``p`` (M,2) in the plane and successors ``nxt`` (M,).
+@dataclass(frozen=True, eq=False)
+class PlaneCut:
+    """The cut of a closed mesh by a plane: M segments, one per crossed triangle, chained into
+    closed loops.
 
-    ``rel`` (V,3) holds the vertices' in-plane coordinates and signed distance.
+    ``start`` (M, 2): the point where each segment starts, in the plane's coordinates; a segment
+    ends where the segment ``nxt[i]`` starts. ``start_edge``, ``end_edge`` (M,): the mesh edge
+    (``lo * V + hi``, lo < hi) each segment starts and ends on; every edge key of a closed mesh
+    appears once in each. The mesh's inside is on the left of every segment.
     """
+
+    start: np.ndarray
+    nxt: np.ndarray
+    start_edge: np.ndarray
+    end_edge: np.ndarray
+
+    @property
+    def segments(self) -> np.ndarray:
+        """(M, 2, 2): the start and end point of every segment."""
+        return np.stack([self.start, self.start[self.nxt]], axis=1)
+
+    def loops(self) -> list[np.ndarray]:
+        """Every closed loop as its points in chain order (the first not repeated), in the order of
+        their first segment; islands counter-clockwise about the plane's normal, holes clockwise."""
+        label, n_loops = _cycle_labels(self.nxt)
+        firsts = np.unique(label, return_index=True)[1]
+        out = []
+        for first in firsts[:n_loops]:
+            chain = [int(first)]
+            k = int(self.nxt[first])
+            while k != first:
+                chain.append(k)
+                k = int(self.nxt[k])
+            out.append(self.start[chain])
+        return out
+
+
+def plane_cut(t, rel) -> PlaneCut:
+    """The cut of the mesh with triangles ``t`` (F, 3) by the plane in which the vertices have
+    in-plane coordinates ``rel[:, :2]`` and signed distance ``rel[:, 2]``.
+
+    A vertex with distance exactly 0 counts as on the positive side. Each crossing point is
+    interpolated along its edge from the lower to the higher vertex index, so the two triangles
+    sharing an edge agree bit for bit. ValueError if the plane misses the mesh or the segments
+    do not chain into simple closed loops (an open or non-manifold mesh)."""
     d = rel[:, 2]
     lo, hi, key_start, key_end = _crossed_edges(t, d)
     nxt = _chain_segments(key_start, key_end)
@@ -100,4 +146,13 @@ def _section_segments(t, rel):
     dlo, dhi = d[lo], d[hi]
     tt = (dlo / (dlo - dhi))[:, None]
     p = rel[lo, :2] + tt * (rel[hi, :2] - rel[lo, :2])  # start point of each segment
-    return p, nxt
+    return PlaneCut(p, nxt, key_start, key_end)
+
+
+def _section_segments(t, rel):
+    """Segments of the section: start points ``p`` (M,2) in the plane and successors ``nxt`` (M,).
+
+    ``rel`` (V,3) holds the vertices' in-plane coordinates and signed distance.
+    """
+    cut = plane_cut(t, rel)
+    return cut.start, cut.nxt

@@ -10,6 +10,7 @@ axes and the three mid-plane sections through the centroid).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -17,7 +18,7 @@ from .planar import _area_moments, _fit_ellipse, _hull_feret_area
 from .records import SectionMetrics, ShapeMetrics
 from .sections import _cycle_labels, _plane_basis, _section_segments
 
-__all__ = ["measure_section", "measure_shape"]
+__all__ = ["measure_section", "measure_shape", "volume_centroid"]
 
 
 def _check_mesh(vertices, triangles):
@@ -92,6 +93,41 @@ def _section_metrics(n, p, nxt) -> SectionMetrics:
     )
 
 
+class _Tetrahedra(NamedTuple):
+    """The mesh as tetrahedra from its mean vertex ``ref``: corners ``a, b, c`` (F, 3) relative to
+    ``ref``, their sum, 6 × their signed volumes, the volume and the centroid relative to ``ref``."""
+
+    ref: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    ssum: np.ndarray
+    vol6: np.ndarray
+    volume: float
+    centroid_rel: np.ndarray
+
+
+def _tetrahedra(v, t) -> _Tetrahedra:
+    ref = v.mean(axis=0)  # shift for round-off; results are translation-invariant
+    x = v - ref
+    a, b, c = x[t[:, 0]], x[t[:, 1]], x[t[:, 2]]
+    vol6 = np.einsum("ij,ij->i", a, np.cross(b, c))  # 6 * signed tet volume
+    volume = float(vol6.sum()) / 6.0
+    if not np.isfinite(volume) or volume <= 0.0:
+        raise ValueError("mesh volume is not positive (open or inward-oriented mesh)")
+    ssum = a + b + c
+    cen_rel = (vol6 @ ssum) / (24.0 * volume)  # sum(V_i (a+b+c)/4) / V
+    return _Tetrahedra(ref, a, b, c, ssum, vol6, volume, cen_rel)
+
+
+def volume_centroid(vertices, triangles) -> np.ndarray:
+    """The volume centroid of a closed, outward-oriented triangle mesh: the point the sections of
+    :func:`measure_shape` pass through. ValueError if the volume is not positive."""
+    v, t = _check_mesh(vertices, triangles)
+    tets = _tetrahedra(v, t)
+    return tets.centroid_rel + tets.ref
+
+
 def measure_shape(vertices, triangles) -> ShapeMetrics:
     """All shape metrics of a closed, outward-oriented triangle mesh.
 
@@ -99,17 +135,9 @@ def measure_shape(vertices, triangles) -> ShapeMetrics:
     misses the mesh or is not closed.
     """
     v, t = _check_mesh(vertices, triangles)
-    ref = v.mean(axis=0)  # shift for round-off; results are translation-invariant
-    x = v - ref
-    a, b, c = x[t[:, 0]], x[t[:, 1]], x[t[:, 2]]
+    ref, a, b, c, ssum, vol6, volume, cen_rel = _tetrahedra(v, t)
     cr = np.cross(b - a, c - a)
     surface_area = 0.5 * float(np.sum(np.sqrt(np.einsum("ij,ij->i", cr, cr))))
-    vol6 = np.einsum("ij,ij->i", a, np.cross(b, c))  # 6 * signed tet volume
-    volume = float(vol6.sum()) / 6.0
-    if not np.isfinite(volume) or volume <= 0.0:
-        raise ValueError("mesh volume is not positive (open or inward-oriented mesh)")
-    ssum = a + b + c
-    cen_rel = (vol6 @ ssum) / (24.0 * volume)  # sum(V_i (a+b+c)/4) / V
     # second moment  int x x^T dV  = sum V_i/20 (aa^T + bb^T + cc^T + ss^T)
     w = vol6 / 120.0
     m2 = (

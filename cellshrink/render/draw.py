@@ -156,9 +156,6 @@ def _draw_section(ax, state: StateDump, sec: Section, norm, cmap: str, limits2d:
         closed = np.vstack([loop, loop[:1]]) * _UM
         ax.plot(closed[:, 0], closed[:, 1], color=_OUTLINE_COLOUR, linewidth=lw, zorder=4,
                 solid_joinstyle="round")
-    if not sec.loops and len(sec.segments):  # open mesh: draw the raw segments
-        for s in sec.segments * _UM:
-            ax.plot(s[:, 0], s[:, 1], color=_OUTLINE_COLOUR, linewidth=lw, zorder=4)
     ax.set_xlim(*limits2d[0])
     ax.set_ylim(*limits2d[1])
     ax.set_aspect("equal", adjustable="box")

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..metrics import volume_centroid
+
 _UM = 1e6  # metres -> micrometres
 _KPA = 1e-3  # pascals -> kilopascals
 
@@ -52,8 +54,14 @@ class StateDump:
 
     @property
     def centroid(self) -> np.ndarray:
-        """Volume centroid of the closed wall mesh (mean wall vertex if the volume is not positive)."""
-        return _volume_centroid(self.points, self.triangles)
+        """Volume centroid of the closed wall mesh, as the shape metrics measure it
+        (:func:`cellshrink.metrics.volume_centroid` of the wall vertices); the mean wall vertex if
+        the volume is not positive."""
+        wall = np.unique(self.triangles)
+        try:
+            return volume_centroid(self.points[wall], np.searchsorted(wall, self.triangles))
+        except ValueError:
+            return self.points[wall].mean(axis=0)
 
     @property
     def bond_length(self) -> float:
@@ -67,17 +75,6 @@ class StateDump:
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip()
     return text.splitlines()[0] if text else type(exc).__name__
-
-
-def _volume_centroid(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    v = points[np.unique(triangles)]
-    ref = v.mean(axis=0)
-    a, b, c = (points[triangles[:, k]] - ref for k in range(3))
-    vol6 = np.einsum("ij,ij->i", a, np.cross(b, c))
-    volume6 = float(vol6.sum())
-    if not math.isfinite(volume6) or volume6 <= 0.0:
-        return ref
-    return ref + (vol6 @ (a + b + c)) / (4.0 * volume6)
 
 
 def _mesh_volume(points: np.ndarray, triangles: np.ndarray) -> float:

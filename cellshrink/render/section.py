@@ -1,5 +1,6 @@
 """The mid-plane section of a state: the slab of particles around a plane and the exact cut of the
-wall mesh by it, chained into closed loops."""
+wall mesh by it, chained into closed loops: the cut the shape metrics measure
+(:func:`cellshrink.metrics.plane_cut`), through the volume centroid they measure."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..metrics import plane_cut
 from .reading import _UM, StateDump
 
 _AXES = ("x", "y", "z", "thin")
@@ -24,7 +26,8 @@ class Section:
     ``segments`` (M, 2, 2) are the plane-triangle intersections (in-plane coordinates),
     ``start_edge``/``end_edge`` (M,) the mesh edge (``lo * N + hi``) each segment starts /
     ends on -- for a closed mesh every edge key appears once in each; ``loops`` are the
-    segments chained into closed polylines (first point not repeated).
+    segments chained into closed polylines (first point not repeated). They are the
+    :class:`cellshrink.metrics.PlaneCut` of the wall mesh by the plane.
     """
 
     origin: np.ndarray
@@ -89,63 +92,10 @@ def make_section(state: StateDump, axis: str = "z", thickness: float | None = No
     coords = np.stack([rel @ u, rel @ w], axis=1) + offset
     dist = rel @ n
     in_slab = np.abs(dist) <= 0.5 * thickness
-    segments, start_edge, end_edge = _plane_cut(state.triangles, coords, dist, state.points.shape[0])
-    loops = _chain_loops(segments, start_edge, end_edge)
+    try:
+        cut = plane_cut(state.triangles, np.column_stack([coords, dist]))
+    except ValueError as err:
+        raise ValueError(f"{state.path}: cannot cut the wall mesh by the section plane ({err})") from None
     c = round(float(origin @ n) * _UM, 1) + 0.0  # no "-0.0"
     return Section(origin, u, w, n, offset, labels, description.format(c=c), thickness,
-                   coords, dist, in_slab, segments, start_edge, end_edge, loops)
-
-
-def _plane_cut(triangles: np.ndarray, coords: np.ndarray, dist: np.ndarray, n_points: int):
-    """Segments where the plane (signed distance ``dist``) cuts the triangles.
-
-    A vertex with distance exactly 0 counts as on the positive side, so every cut
-    triangle has exactly one edge going + -> - (the segment's start) and one going
-    - -> + (its end).  Each crossing point is interpolated along its edge from the
-    lower to the higher vertex index, so the two triangles sharing the edge agree bit
-    for bit.
-    """
-    pos = dist[triangles] >= 0.0
-    nxt = pos[:, [1, 2, 0]]
-    cut = np.any(pos != nxt, axis=1)
-    t = triangles[cut]
-    si, sj = pos[cut], nxt[cut]
-    rows = np.arange(t.shape[0])
-
-    def crossing(k):
-        a, b = t[rows, k], t[rows, (k + 1) % 3]
-        lo, hi = np.minimum(a, b), np.maximum(a, b)
-        s = (dist[lo] / (dist[lo] - dist[hi]))[:, None]
-        return coords[lo] + s * (coords[hi] - coords[lo]), lo * n_points + hi
-
-    p, k_start = crossing(np.argmax(si & ~sj, axis=1))
-    q, k_end = crossing(np.argmax(~si & sj, axis=1))
-    return np.stack([p, q], axis=1), k_start, k_end
-
-
-def _chain_loops(segments: np.ndarray, start_edge: np.ndarray, end_edge: np.ndarray) -> list[np.ndarray]:
-    """Chain segments into closed polylines via the edge each one ends on.
-
-    Segments whose chain does not close (open or non-manifold mesh) are left out.
-    """
-    m = segments.shape[0]
-    if m == 0:
-        return []
-    order = np.argsort(start_edge, kind="stable")
-    ks = start_edge[order]
-    pos = np.minimum(np.searchsorted(ks, end_edge), m - 1)
-    nxt = np.where(ks[pos] == end_edge, order[pos], -1)  # next segment, -1 if none
-    seen = np.zeros(m, dtype=bool)
-    loops = []
-    for first in range(m):
-        if seen[first]:
-            continue
-        chain = []
-        i = first
-        while i >= 0 and not seen[i]:
-            seen[i] = True
-            chain.append(i)
-            i = int(nxt[i])
-        if i == first and len(chain) >= 3:
-            loops.append(segments[chain, 0, :])
-    return loops
+                   coords, dist, in_slab, cut.segments, cut.start_edge, cut.end_edge, cut.loops())
