@@ -18,6 +18,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "tests" / "data" / "smoke_reference"
+sys.path.insert(0, str(ROOT))
+
+from cellshrink.io.run_folder import RunFolder  # noqa: E402
 
 
 def host_cpu() -> str:
@@ -36,11 +39,13 @@ def main() -> int:
             return 1
         if REFERENCE.exists():
             shutil.rmtree(REFERENCE)
-        (REFERENCE / "states").mkdir(parents=True)
-        shutil.copy(out / "metrics.csv", REFERENCE / "metrics.csv")
-        for result in sorted((out / "states").glob("*/result.json")):
-            (REFERENCE / "states" / result.parent.name).mkdir()
-            shutil.copy(result, REFERENCE / "states" / result.parent.name / "result.json")
+        run, reference = RunFolder(out), RunFolder(REFERENCE)
+        reference.states_dir.mkdir(parents=True)
+        shutil.copy(run.metrics_csv, reference.metrics_csv)
+        for state in (s for s in run.states() if s.folder.result.is_file()):
+            copy = reference.state(state.index, state.nominal)
+            copy.path.mkdir()
+            shutil.copy(state.folder.result, copy.result)
         (REFERENCE / "host.json").write_text(json.dumps({"cpu": host_cpu()}, indent=2) + "\n")
     print(f"wrote {REFERENCE}")
     return 0

@@ -155,7 +155,8 @@ COLUMNS: tuple[Column, ...] = (
            of='diameter_eq_m', look=('equivalent diameter', 'diameter ratio $D/D_0$ (–)', 1.0, 1 / 3), panel=(1, 0)),
     Column('perimeter_norm', 'derived', 'float', '–',
            "`section_perimeter_m` over the fresh state's",
-           of='section_perimeter_m', look=('section perimeter', 'perimeter ratio $P/P_0$ (–)', 1.0, 1 / 3), panel=(2, 0)),
+           of='section_perimeter_m', look=('section perimeter', 'perimeter ratio $P/P_0$ (–)', 1.0, 1 / 3),
+           panel=(2, 0)),
     Column('n_fluid', 'stats', 'int', 'count',
            'fluid particles'),
     Column('n_wall', 'stats', 'int', 'count',
@@ -170,6 +171,10 @@ COLUMNS: tuple[Column, ...] = (
 )
 
 _BY_NAME = {c.name: c for c in COLUMNS}
+
+#: The measured and derived columns (shape, size, pressure, mass; not the run statistics, not
+#: x_over_x0 itself): what ``cellshrink plot --metrics`` draws and an experimental CSV may name.
+MEASURED = tuple(c.name for c in COLUMNS if c.source in ("metrics", "derived") and c.name != "x_over_x0")
 
 
 def column(name: str) -> Column:
@@ -208,8 +213,6 @@ def columns_markdown() -> str:
              "# Columns of `metrics.csv`", "", INTRO, "", "| column | unit | definition |", "|---|---|---|"]
     lines += [f"| `{c.name}` | {c.unit} | {c.definition} |" for c in COLUMNS]
     panels = ["+".join(f"`{m}`" for m in p) for p in default_panels()]
-    lines += ["", OUTRO, "", "`cellshrink plot` draws any of the columns `" + "`, `".join(
-        c.name for c in COLUMNS if c.source in ("metrics", "derived") and c.name != "x_over_x0")
-        + "` against X/X0 (`--metrics`); by default the panels " + ", ".join(panels)
-        + " (`+`: on one panel)."]
+    lines += ["", OUTRO, "", "`cellshrink plot` draws any of the columns `" + "`, `".join(MEASURED)
+              + "` against X/X0 (`--metrics`); by default the panels " + ", ".join(panels) + " (`+`: on one panel)."]
     return "\n".join(lines) + "\n"

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .results import METRIC_COLUMNS
+from .columns import MEASURED
 from .run_folder import METRICS_CSV, RunFolder
 
 #: Columns of ``metrics.csv`` the figure needs (the file may carry more).
@@ -31,8 +31,7 @@ METRICS_REQUIRED_COLUMNS = (
 
 #: Allowed values of the ``metric`` column of an experimental CSV: every measured or derived
 #: column of metrics.csv (shape, size, pressure, mass; run statistics aside).
-EXPERIMENT_METRICS = tuple(c for c, source in METRIC_COLUMNS if source in ("metrics", "derived")
-                           and c != "x_over_x0")
+EXPERIMENT_METRICS = MEASURED
 EXPERIMENT_REQUIRED_COLUMNS = ("x_over_x0", "metric", "value", "source")
 
 _TRUE_STRINGS = {"true", "1", "yes", "t", "y"}
