@@ -24,11 +24,11 @@ from .. import __version__
 from ..config import RunConfig
 from ..io import history as hio
 from ..io import results as rio
+from ..io.run_folder import (DUMP_EXTENSIONS, FAILURE, FINAL, FINAL_PARTICLES_NPZ, RunFolder, StateFolder,
+                             snap_stem, snap_step, temp_files)
 from . import chain
 from .cases import StateCase, expand_states, is_drying_path
 from .display import closing_line, now_iso
-from ..io.run_folder import (DUMP_EXTENSIONS, FINAL, FAILURE, FINAL_PARTICLES_NPZ, RunFolder, StateFolder, snap_stem,
-                     snap_step, temp_files)
 from .output import remove_files
 from .progress import ProgressTracker
 

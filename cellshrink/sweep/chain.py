@@ -23,8 +23,8 @@ import numpy as np
 
 from ..config import RunConfig
 from ..io import results as rio
-from .cases import StateCase, expand_states, state_digests
 from ..io.run_folder import CHECKPOINT_NPZ, FINAL_PARTICLES_NPZ, RunFolder, StateFolder
+from .cases import StateCase, expand_states, state_digests
 
 
 class Blocked(RuntimeError):

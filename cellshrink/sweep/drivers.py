@@ -20,11 +20,11 @@ import time
 from pathlib import Path
 
 from ..config import RunConfig
+from ..io.run_folder import RunFolder
 from .case import CaseOutcome, run_case, write_failure
 from .cases import StateCase, expand_states, slowest_first, state_digest
 from .chain import dependencies, parallel_width
 from .display import ProgressDisplay, closing_line
-from ..io.run_folder import RunFolder
 
 _STOP_SIGNAL: list[int] = []  # signal numbers received in this process
 
