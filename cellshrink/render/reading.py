@@ -1,24 +1,23 @@
-"""Reading a cellshrink ``.vtu`` dump into the arrays the pictures need, and finding a run
-folder's states."""
+"""Reading a cellshrink ``.vtu`` dump into the arrays the pictures need (a run folder's states
+and their dumps are found by :class:`cellshrink.io.run_folder.RunFolder`)."""
 
 from __future__ import annotations
 
 import math
 import os
-import re
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..metrics import volume_centroid
+
 _UM = 1e6  # metres -> micrometres
 _KPA = 1e-3  # pascals -> kilopascals
-_STATE_DIR = re.compile(r"^\d+_x(\d+(?:\.\d+)?)$")
 
 
 @dataclass(frozen=True, eq=False)
-class CellState:
+class StateDump:
     """The arrays of one dump that the pictures need (SI units).
 
     ``points`` (N, 3) m; ``type`` (N,) int, 0 fluid / 1 wall; ``pressure`` (N,) Pa;
@@ -55,8 +54,14 @@ class CellState:
 
     @property
     def centroid(self) -> np.ndarray:
-        """Volume centroid of the closed wall mesh (mean wall vertex if the volume is not positive)."""
-        return _volume_centroid(self.points, self.triangles)
+        """Volume centroid of the closed wall mesh, as the shape metrics measure it
+        (:func:`cellshrink.metrics.volume_centroid` of the wall vertices); the mean wall vertex if
+        the volume is not positive."""
+        wall = np.unique(self.triangles)
+        try:
+            return volume_centroid(self.points[wall], np.searchsorted(wall, self.triangles))
+        except ValueError:
+            return self.points[wall].mean(axis=0)
 
     @property
     def bond_length(self) -> float:
@@ -72,23 +77,12 @@ def _first_line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
-def _volume_centroid(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    v = points[np.unique(triangles)]
-    ref = v.mean(axis=0)
-    a, b, c = (points[triangles[:, k]] - ref for k in range(3))
-    vol6 = np.einsum("ij,ij->i", a, np.cross(b, c))
-    volume6 = float(vol6.sum())
-    if not math.isfinite(volume6) or volume6 <= 0.0:
-        return ref
-    return ref + (vol6 @ (a + b + c)) / (4.0 * volume6)
-
-
 def _mesh_volume(points: np.ndarray, triangles: np.ndarray) -> float:
     a, b, c = (points[triangles[:, k]] for k in range(3))
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum()) / 6.0
 
 
-def read_state(path: str | os.PathLike) -> CellState:
+def read_state(path: str | os.PathLike) -> StateDump:
     """Read the arrays of a cellshrink ``.vtu`` dump (``final.vtu`` or a snapshot).
 
     Raises ValueError (one line, naming the file) if the file is missing, is not a
@@ -147,31 +141,4 @@ def read_state(path: str | os.PathLike) -> CellState:
     tv = mesh.field_data.get("TimeValue") if mesh.field_data else None
     if tv is not None and np.size(tv):
         time = float(np.asarray(tv).reshape(-1)[0])
-    return CellState(path, points, kind, pressure, triangles, spacing, time)
-
-
-def state_label(folder_name: str) -> str:
-    """Label of a state folder: ``"05_x0.50"`` -> ``"X/X0 = 0.50"`` (other names unchanged)."""
-    m = _STATE_DIR.match(folder_name)
-    return f"X/X0 = {m.group(1)}" if m else folder_name
-
-
-def list_states(run_dir: str | os.PathLike, labels: Sequence[str] | None = None) -> list[tuple[str, Path]]:
-    """The ``(label, final.vtu)`` pairs of a run folder, sorted by state folder name.
-
-    Looks for ``run_dir/states/*/final.vtu``; labels come from the folder names
-    (:func:`state_label`) unless ``labels`` gives one per state found.
-    """
-    run_dir = Path(run_dir)
-    states_dir = run_dir / "states"
-    if not states_dir.is_dir():
-        raise ValueError(f"{run_dir}: no 'states' folder (not a cellshrink run folder?)")
-    found = sorted((p for p in states_dir.glob("*/final.vtu") if p.is_file()), key=lambda p: p.parent.name)
-    if not found:
-        raise ValueError(f"{states_dir}: no state has a final.vtu")
-    if labels is None:
-        return [(state_label(p.parent.name), p) for p in found]
-    labels = [str(s) for s in labels]
-    if len(labels) != len(found):
-        raise ValueError(f"{states_dir}: {len(labels)} labels given for {len(found)} states")
-    return list(zip(labels, found))
+    return StateDump(path, points, kind, pressure, triangles, spacing, time)
