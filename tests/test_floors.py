@@ -6,15 +6,18 @@ Floors, from the bottom:
 ====  =========================================  ==============================================
  0    ``cellshrink`` (the package root),          the ground: numbers of the model, the food
       ``compilation``, ``theory``, ``foods``,     presets, the meshes and lattices, the numba
-      ``geometry``, ``physics``, ``io``           kernels, and the output contract (the run
+      ``declare``, ``geometry``, ``physics``,     kernels, how a parameter is declared, and the
+      ``io``                                      output contract (the run
                                                   folder's names and contents in
                                                   ``io/run_folder.py``, the metrics.csv columns
                                                   in ``io/columns.py``, the writers and readers)
  1    ``metrics``                                 shape measures of the wall mesh (plane cuts,
                                                   centroid, sections)
- 2    ``params``                                  the model's parameters and their bounds
+ 2    ``sections``, ``params``                    every config key declared once; the model's
+                                                  parameters and what follows from them
  3    ``engine``, ``verify``                      one state's simulation; the buckling benchmark
- 4    ``config``                                  a config file resolved into a RunConfig
+ 4    ``config``, ``parameters_doc``              a config file resolved into a RunConfig; the
+                                                  generated docs/parameters.md
  5    ``sweep``, ``slurm``                        running a sweep into a run folder, locally or
                                                   as a SLURM array
  6    ``plan``                                    what a config will run (``list``, ``validate``)
@@ -42,10 +45,13 @@ FLOORS: dict[str, int] = {
     "cellshrink.physics": 0,
     "cellshrink.io": 0,
     "cellshrink.metrics": 1,
+    "cellshrink.declare": 0,
+    "cellshrink.sections": 2,
     "cellshrink.params": 2,
     "cellshrink.engine": 3,
     "cellshrink.verify": 3,
     "cellshrink.config": 4,
+    "cellshrink.parameters_doc": 4,
     "cellshrink.sweep": 5,
     "cellshrink.slurm": 5,
     "cellshrink.plan": 6,

@@ -97,7 +97,7 @@ def test_every_history_column_is_documented():
 
 
 def test_outputs_page_is_the_layout():
-    from cellshrink.sweep import layout
+    from cellshrink.io import run_folder as layout
 
     section = _documented_columns(OUTPUTS_PAGE, "## The run folder")
     for name in (layout.RESOLVED_CONFIG, layout.METRICS_CSV, layout.METRICS_JSON, layout.RESULT_JSON,
