@@ -116,7 +116,7 @@ class ResolutionSpec:
     layout_gap: float = param(0.54, "gap between the outer fluid shell and the wall at the layout, × Δ "
                               "(§3, D4)", ge=0.3, le=1.5)
     buckled_spacing: float = param(0.0, "a buckling state's fluid spacing at least this × Δ0 (0 = off; §11.8, "
-                                   "measured in docs/model.md §11)", ge=0.0, le=1.0)
+                                   "measured in docs/verification.md)", ge=0.0, le=1.0)
 
 
 @dataclass(frozen=True)
@@ -138,7 +138,7 @@ class NumericsSpec:
                                     choices=("shepard", "shepard_above_rest", "delta", "none"))
     shepard_every: int = param(20, "steps between Shepard re-normalisations (eq. F6)", ge=1)
     delta_coefficient: float = param(0.1, "δ of the δ-SPH density diffusion (eq. F7)", ge=0.0, le=1.0)
-    negative_pressure: str = param("artificial", "tensile-instability guard (§4, D10): artificial = Monaghan's "
+    negative_pressure: str = param("artificial", "tensile-instability guard (§4, eq. F8): artificial = Monaghan's "
                                    "artificial pressure on negative pressures (eq. F8, strength tensile_eps); "
                                    "clamp = pressures below pressure_floor_pa clamped in the momentum equation; "
                                    "none = the raw equation of state", choices=("artificial", "clamp", "none"))

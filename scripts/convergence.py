@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Convergence of the steady metrics (docs/model.md §10.7): the default resolution against the
+"""Convergence of the steady metrics (docs/verification.md, check 10.7): the default resolution against the
 next finer one (wall subdivisions n -> n+1, fluid spacing following), and against Δt halved
 (every CFL factor halved). Runs the fresh state and one dried state of apple for each case and
 writes a JSON table plus relative differences; the figures go into docs/model.md.

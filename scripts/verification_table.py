@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Run the whole-cell verification states of docs/model.md §11 (fresh apple, dried nominal 0.5
+"""Run the whole-cell verification states of docs/verification.md (fresh apple, dried nominal 0.5
 from its spherical estimate and from the fresh layout) and print the measured table in
 Markdown, with the targets of the checks; writes the raw numbers to --output (JSON).
 

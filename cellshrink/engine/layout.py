@@ -136,7 +136,7 @@ def fluid_lattice(params: ModelParams, pressure: float | None = None, coarsening
 
 def fluid_coarsening(params: ModelParams, radius: float, rest: float) -> float:
     """c ≥ 1, the factor by which a state laid out as a sphere of ``radius`` has its fluid lattice
-    coarser than the fresh one shrunk with the cell (§11.8; measured in docs/model.md §11,
+    coarser than the fresh one shrunk with the cell (§11.8; measured in docs/verification.md,
     "Containment at every state"): 1, unless the sphere is a compressed one (below the wall's rest
     radius ``rest`` by more than NEAR_REST: its wall buckles) and ``resolution.buckled_spacing``
     asks for a spacing above the shrunk one: Δ = max(R/R0, buckled_spacing) Δ0."""

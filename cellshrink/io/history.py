@@ -30,7 +30,7 @@ HISTORY_COLUMNS: dict[str, str] = {
     "dt": "dt_s",
     "limiter": "dt_limiter",
 }
-#: what each column is (README and the figure labels)
+#: what each column is (docs/outputs.md and the figure labels)
 HISTORY_MEANINGS: dict[str, str] = {
     "time_s": "simulated time since the state's start",
     "turgor_pa": "turgor: the fluid's mean load on the wall",

@@ -1,7 +1,7 @@
 """Optional pictures rendered by OVITO (``cellshrink render --ovito``), from the states' ``final.vtp``.
 
 OVITO's Python module renders only where the Vulkan loader (libvulkan.so.1) and a driver are
-installed, and not under Qt's ``offscreen`` platform (measured with OVITO 3.17; ../shared/README.md).
+installed, and not under Qt's ``offscreen`` platform (measured with OVITO 3.17; docs/viewing.md).
 So the rendering runs in a child process, with ``QT_QPA_PLATFORM`` unset: whatever OVITO prints or
 however it fails, the caller gets one :class:`OvitoUnavailable` line. The default pictures of
 ``cellshrink render`` (matplotlib) need no OVITO.

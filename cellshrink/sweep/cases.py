@@ -1,7 +1,7 @@
 """The states of a sweep and their selection: a pure function of the resolved config.
 
 A state normally depends on nothing but the config. On the drying path (``drying.start =
-"previous"``, docs/model.md §11.7) a dried state starts from the steady particles of the state
+"previous"``, docs/verification.md check 11.7) a dried state starts from the steady particles of the state
 before it in the sweep (``StateCase.after``), so its result depends on that state's too: its
 identity (:func:`state_digests`) chains the digest of the state before it onto its own.
 """
