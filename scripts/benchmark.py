@@ -76,7 +76,7 @@ def run_case(subdivisions: int, threads: int, steps: int, warmup: int, repeat: i
         "window_wall_times_s": [w[0] for w in windows],
         "window_spread": max(w[0] for w in windows) / wall - 1.0,
         "pair_evaluations_per_s": pairs / wall,
-        "mean_neighbours": float(sim.nl_start[-1]) / n,
+        "mean_neighbours": float(sim.neighbours.list.start[-1]) / n,
         "rebuilds_per_100_steps": 100.0 * rebuilds / steps,
         "dt_s": sim.dt,
         "dt_limiter": sim.limiter,

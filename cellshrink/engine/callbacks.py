@@ -84,7 +84,7 @@ def fluid_outside(s: CellState) -> np.ndarray:
     """Indices of fluid particles outside the wall surface (§10.8)."""
     nf = s.n_fluid
     wall = s.x[nf:]
-    return outside_indices(s.x[:nf], wall, s.triangles, wall.mean(axis=0))
+    return outside_indices(s.x[:nf], wall, s.mesh.triangles, wall.mean(axis=0))
 
 
 def check_contained(s: CellState, fluid: bool = True, wall: bool = True) -> None:
@@ -96,7 +96,7 @@ def check_contained(s: CellState, fluid: bool = True, wall: bool = True) -> None
             raise s.error(f"{out.size} fluid particle(s) outside the wall (first id {int(out[0])})")
     if not wall:
         return
-    crossing = wall_self_intersections(s.x[s.n_fluid:], s.triangles)
+    crossing = wall_self_intersections(s.x[s.n_fluid:], s.mesh.triangles)
     if not crossing.ok:
         a, b = crossing.pair
         raise s.error(f"the wall crosses itself: {crossing.count} pair(s) of wall triangles intersect "
@@ -131,7 +131,8 @@ class ShepardReinit(Callback):
     def before_forces(self, s: CellState) -> None:
         if s.step_count % self.every == 0:
             nf = s.n_fluid
-            shepard_density(s.x, s.m, s.rho, nf, s.nl_start, s.nl, s.nl_fluid_end, s.h, s.kernel, s.rho_tmp)
+            nl = s.neighbours.list
+            shepard_density(s.x, s.m, s.rho, nf, nl.start, nl.nbr, nl.fend, s.h, s.numerics.kernel, s.rho_tmp)
             s.rho[:nf] = s.rho_tmp
 
 

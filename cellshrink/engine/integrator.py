@@ -12,12 +12,11 @@ from typing import Callable, Iterable
 from ..params import ModelParams
 from ..physics.integrate import advance_density, drift, kick
 from ..physics.transfer import fluid_mass, moisture_mass_rate, scale_fluid_mass, turgor_mass_rate
-from ..physics.wall import dashpot_workspace, implicit_dashpot
+from ..physics.wall import implicit_dashpot
 from . import rhs
 from .layout import lay_out, lay_out_from
 from .state import CellState
 from .targets import spherical_estimate_radius, start_pressure, state_targets
-from .timescales import moisture_time, transfer_time
 from .timestep import count_limiter, set_dt
 
 Hook = Callable[[CellState], None]
@@ -42,8 +41,6 @@ def new_state(params: ModelParams, nominal: float, start: str | None = None, pre
         radius = params.derived.radius if fresh else spherical_estimate_radius(params, targets)
         pressure = params.cell.turgor_fresh_pa if fresh else start_pressure(params, targets)
         s = CellState(params, targets, lay_out(params, targets.contraction, radius, pressure))
-    s.tau_eff = transfer_time(params, targets)
-    s.tau_moisture = moisture_time(params)
     rhs.rebuild(s)
     rhs.continuity(s)
     rhs.evaluate(s)
@@ -70,7 +67,7 @@ def transfer(s: CellState, dt: float) -> None:
     to particle mass."""
     p = s.params
     mass = fluid_mass(s.m, s.n_fluid)
-    if s.targets.mode == "turgor":
+    if s.numerics.turgor_mode:
         alpha = min(dt / (p.drying.turgor_filter * s.tau_eff), 1.0)
         f = s.turgor_filtered
         f[0] += alpha * (s.turgor - f[0])
@@ -84,25 +81,16 @@ def transfer(s: CellState, dt: float) -> None:
     s.mass_delivered += dm
 
 
-def dashpot_work(s: CellState) -> tuple:
-    """The implicit dashpot's workspace of this state's bonds (built on first use)."""
-    work = getattr(s, "_dashpot_work", None)
-    if work is None:
-        work = s._dashpot_work = dashpot_workspace(s.bonds, s.n_wall)
-    return work
-
-
 def step(s: CellState, before_forces: Iterable[Hook] = ()) -> None:
     """One kick–drift–kick step (§8) with the transfer law applied after the drift."""
-    p = s.params
     nf = s.n_fluid
     dt = s.dt
     half = 0.5 * dt
-    implicit = p.wall.dashpot == "implicit" and s.wall_damping > 0.0
-    work = dashpot_work(s) if implicit else None
+    implicit = s.numerics.implicit_dashpot
+    gamma, bonds, work = s.numerics.wall_damping, s.mesh.bonds, s.dashpot_work
     kick(s.v, s.acc, half, nf)
     if implicit:
-        implicit_dashpot(s.x, s.v, s.m, nf, s.bonds, s.wall_damping, half, work)
+        implicit_dashpot(s.x, s.v, s.m, nf, bonds, gamma, half, work)
     drift(s.x, s.v, dt, nf)
     s.t += dt
     s.last_dt = dt
@@ -118,6 +106,6 @@ def step(s: CellState, before_forces: Iterable[Hook] = ()) -> None:
     rhs.evaluate(s)
     kick(s.v, s.acc, half, nf)
     if implicit:
-        implicit_dashpot(s.x, s.v, s.m, nf, s.bonds, s.wall_damping, half, work)
+        implicit_dashpot(s.x, s.v, s.m, nf, bonds, gamma, half, work)
     set_dt(s)
     count_limiter(s)

@@ -96,7 +96,7 @@ def run_state(params: ModelParams, nominal: float, *, start: str | None = None, 
         cb.on_final(final)
     history = next(cb for cb in own if isinstance(cb, History)).arrays()
     return StateResult(nominal=nominal, converged=run.status == "converged", status=run.status, metrics=metrics,
-                       stats=stats, history=history, final=final, bonds=s.bonds + s.n_fluid, particles=s.particles())
+                       stats=stats, history=history, final=final, bonds=s.mesh.bonds + s.n_fluid, particles=s.particles())
 
 
 def run_stats(s: CellState, run: Run, wall_time: float, steps: int, pairs: int) -> dict:
@@ -110,11 +110,11 @@ def run_stats(s: CellState, run: Run, wall_time: float, steps: int, pairs: int) 
         "particle_steps_per_s": n * steps / wall_time if wall_time > 0 else math.nan,
         "pair_evaluations_per_s": pairs / wall_time if wall_time > 0 else math.nan,
         "threads": run.thread_mean(s.step_count),
-        "mean_neighbours": float(s.nl_start[-1]) / n,
+        "mean_neighbours": float(s.neighbours.list.start[-1]) / n,
         "dt_s": s.dt,
         "dt_limiter": s.limiter,
         "dt_limiter_share": {name: float(c) / max(s.step_count, 1) for name, c in zip(LIMITERS, s.limiter_counts)},
-        "dashpot_number": s.wall_damping * s.dt / s.m[s.n_fluid],  # γΔt/m_w of the implicit dashpot (D11)
+        "dashpot_number": s.numerics.wall_damping * s.dt / s.m[s.n_fluid],  # γΔt/m_w of the implicit dashpot (D11)
         "rebuilds": s.rebuilds,
         "n_fluid": s.n_fluid,
         "n_wall": s.n_wall,

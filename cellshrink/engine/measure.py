@@ -51,8 +51,9 @@ def fluid_pairing(s: CellState) -> tuple[float, float]:
     neighbour is closer than 0.5 Δ): the pairing figure of §11.3, measured in every state. Δ = h/η."""
     nf = s.n_fluid
     dist = np.empty(nf)
-    nearest_fluid_distance(s.x, nf, s.nl_start, s.nl, dist)
-    dist /= s.h / s.params.resolution.smoothing_eta
+    nl = s.neighbours.list
+    nearest_fluid_distance(s.x, nf, nl.start, nl.nbr, dist)
+    dist /= s.h / s.numerics.smoothing_eta
     return float(dist.min()), float(np.mean(dist < PAIRED_BELOW))
 
 
@@ -60,13 +61,13 @@ def measure(s: CellState) -> dict[str, float]:
     """Shape metrics of the wall mesh plus fluid and pressure measures of the current state."""
     p = s.params
     nf = s.n_fluid
-    shape = measure_shape(s.x[nf:], s.triangles)
+    shape = measure_shape(s.x[nf:], s.mesh.triangles)
     out = measure_to_dict(shape)
     pressure = s.pressures()
     pin = interior_pressures(s)
     mean_in = float(pin.mean()) if pin.size else math.nan
     pairing = fluid_pairing(s)
-    lam_mean = bond_stretch_stats(s.x, nf, s.bonds, s.l0)[1]
+    lam_mean = bond_stretch_stats(s.x, nf, s.mesh.bonds, s.mesh.l0)[1]
     rest = p.derived.rest_radius * s.targets.contraction
     radius_eq = 0.5 * shape.diameter_eq
     c = p.cell
@@ -99,7 +100,7 @@ def measure(s: CellState) -> dict[str, float]:
         wall_off_fluid=wall_off_fluid(s),
         fluid_pair_min=pairing[0],
         fluid_paired=pairing[1],
-        r0_m=s.r0,
-        r0_follows_wall=bool(s.r0 > s.params.contact.r0_factor * s.h / s.params.resolution.smoothing_eta),
+        r0_m=s.contact.r0,
+        r0_follows_wall=bool(s.contact.r0 > s.params.contact.r0_factor * s.h / s.numerics.smoothing_eta),
     )
     return out

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 
-from .. import theory
 from ..physics.integrate import step_limits
 from .state import LIMITERS, CellState
 
@@ -23,15 +22,14 @@ def next_dt(s: CellState) -> tuple[float, str]:
     if not finite:
         return math.nan, "non-finite"
     n = p.numerics
-    c = theory.sound_speed(p.fluid.modulus_pa, p.fluid.density_kg_m3)
+    c = s.numerics.sound_speed
     limits = [
         n.cfl_acoustic * s.h / (c + vmax),
         n.cfl_viscous * p.fluid.density_kg_m3 * s.h**2 / p.fluid.viscosity_pa_s,
         n.cfl_force * math.sqrt(s.h / amax) if amax > 0.0 else math.inf,
         n.cfl_spring * math.sqrt(spring_ratio),
         n.cfl_contact * math.sqrt(contact_ratio),
-        (s.m[s.n_fluid] / (4.0 * s.wall_damping)
-         if p.wall.dashpot == "explicit" and s.wall_damping > 0.0 else math.inf),
+        s.m[s.n_fluid] / (4.0 * s.numerics.gamma_explicit) if s.numerics.gamma_explicit > 0.0 else math.inf,
     ]
     k = int(np.argmin(limits))
     return limits[k], LIMITERS[k]

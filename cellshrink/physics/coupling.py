@@ -6,7 +6,12 @@ D = D_att for r0 ≤ r < r_c (attraction); positive f pushes the pair apart (eq.
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 from numba import njit
+
+# The law's current numbers as the pair kernels take them (a numba named tuple).
+ContactLaw = namedtuple("ContactLaw", "r0 rc d_rep d_att")
 
 
 @njit(cache=True, inline="always")

@@ -7,6 +7,8 @@ the neighbour loops (:mod:`cellshrink.physics.interactions`) sum them.
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit, prange
 
@@ -19,6 +21,14 @@ from .vec3 import dot, sub
 # an order fixed by its list and the compiled code alone, so results stay independent of the thread
 # count, bit for bit; NaN/inf semantics are kept for the non-finite checks.
 SUMS = {"contract", "reassoc"}
+
+# The fluid law of the pair passes, as the kernels take it (numba named tuples): smoothing length h,
+# kernel id (:data:`~.kernel.KERNEL_IDS`), viscosity μ, fluid spacing Δ (the artificial pressure's
+# W(Δ), eq. F8), δ-SPH coefficient δ h c (eq. F7, 0 = off) and the corrected continuity flag (eq. F2c).
+FluidLaw = namedtuple("FluidLaw", "h kind mu spacing diffusion corrected")
+# The equation of state as the momentum equation takes it (eq. F3, A1, F8): ρ0, K, the ambient
+# pressure, the clamp flag and its floor (§4), and ε of the artificial pressure (0 = off).
+PressureLaw = namedtuple("PressureLaw", "rho0 modulus background clamp floor tensile_eps")
 
 
 @njit(cache=True, inline="always")

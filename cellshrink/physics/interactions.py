@@ -5,6 +5,13 @@ half-step velocities, so that the density is advanced like a position in the sym
 kick–drift–kick of docs/model.md §8) and :func:`pair_forces` (pressure, viscosity, contact,
 wall self-contact).
 
+The kernels take their inputs in a few groups, numba named tuples of arrays and numbers: the
+neighbour list (:class:`~.neighbours.NeighbourList`), the fluid law (:class:`~.fluid.FluidLaw`,
+:class:`~.fluid.PressureLaw`) and its per-particle :class:`PressureTerms`, the wall–fluid contact
+law (:class:`~.coupling.ContactLaw`), the wall self-contact (:class:`~.self_contact.SelfContactLaw`)
+and the outputs (:class:`PairForces`). Each kernel unpacks them into the same scalars and arrays
+its loops have always used, so the compiled loops are those of positional arguments.
+
 Each particle gathers over its own CSR neighbour slice and writes only its own entries, so the
 loop runs in parallel without atomics and its result does not depend on the thread count. A fluid
 particle's fluid entries (the first part of its slice) run in one branch-free loop that the
@@ -16,6 +23,7 @@ the same scalar law on the same squared distance, so pair contributions are equa
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
@@ -26,6 +34,12 @@ from .fluid import (SUMS, continuity_rate, density_diffusion, eos_pressure, pres
 from .kernel import WENDLAND_C2, kernel_f_factor, kernel_f_q, kernel_w, kernel_w_factor, kernel_w_q
 from .vec3 import dot, sub
 from .self_contact import is_excluded, self_contact_force, self_contact_stiffness
+
+
+# the per-particle terms of the momentum equation (:func:`pressure_terms`), fluid particles only
+PressureTerms = namedtuple("PressureTerms", "p_over_rho2 inv_rho tensile")
+# the outputs of :func:`pair_forces` (overwritten)
+PairForces = namedtuple("PairForces", "acc fcontact kcontact fself")
 
 
 @njit(cache=True, inline="always", fastmath=SUMS)
@@ -103,7 +117,7 @@ def _continuity_of(i, x, v, m, rho, vol, n_fluid, start, nbr, fend, inv_h, facto
 
 
 @njit(cache=True, parallel=True, fastmath=SUMS)
-def continuity_rates(x, v, m, rho, n_fluid, start, nbr, fend, h, kind, diffusion, corrected, drho, fpair, qpair):
+def continuity_rates(x, v, m, rho, n_fluid, nl, fluid, drho):
     """dρ_i/dt of every fluid particle (eq. F2, plus the δ-SPH term F7 when ``diffusion`` > 0).
 
     ``corrected``: dρ_i/dt = −ρ_i tr(G_i B_i⁻¹) with G_i = Σ_j V_j (v_j − v_i) ⊗ ∇_i W_ij and
@@ -112,15 +126,17 @@ def continuity_rates(x, v, m, rho, n_fluid, start, nbr, fend, h, kind, diffusion
     (a particle with too few neighbours) the standard form is used instead. Otherwise the
     standard form Σ_j m_j (v_i − v_j)·∇_i W_ij.
 
-    ``fend`` (:func:`~.neighbours.fluid_ends`): where each fluid particle's fluid entries end.
-    Also stores the kernel gradient factor F_ij (0 beyond the support) and q_ij = r_ij/h of every
-    fluid–fluid list entry in ``fpair`` and ``qpair``, which :func:`pair_forces` reuses at the same
+    ``nl``: the :class:`~.neighbours.NeighbourList`; ``fluid``: the :class:`~.fluid.FluidLaw` (h, kernel
+    id, δ-SPH coefficient ``diffusion``, ``corrected``). Writes dρ_i/dt into ``drho``. Also stores the kernel gradient factor F_ij (0 beyond the support) and q_ij = r_ij/h of every
+    fluid–fluid list entry in ``nl.fpair`` and ``nl.qpair``, which :func:`pair_forces` reuses at the same
     positions: q gives the W_ij of the artificial pressure without a second square root (wall
     entries of the list are left as they are; the force pass does not read them).
 
     The default case (Wendland C2, corrected, no δ-SPH term) runs a loop compiled with those
     choices as constants, so that it has no branch and is vectorised (D17).
     """
+    start, nbr, fend, fpair, qpair = nl.start, nl.nbr, nl.fend, nl.fpair, nl.qpair
+    h, kind, diffusion, corrected = fluid.h, fluid.kind, fluid.diffusion, fluid.corrected
     inv_h = 1.0 / h
     factor = kernel_f_factor(h, kind)
     vol = np.empty(n_fluid)
@@ -137,14 +153,17 @@ def continuity_rates(x, v, m, rho, n_fluid, start, nbr, fend, h, kind, diffusion
 
 
 @njit(cache=True, parallel=True)
-def pressure_terms(rho, n_fluid, rho0, modulus, background, clamp_pressure, pressure_floor, tensile_eps, p_over_rho2,
-                   inv_rho, tensile):
-    """Per-particle P_i/ρ_i² with P_i the gauge pressure of eq. F3 plus the ambient ``background``
-    (eq. A1; 0 = gauge) and the clamp of the momentum equation (§4) when ``clamp_pressure``; 1/ρ_i;
+def pressure_terms(rho, n_fluid, law, terms):
+    """Of the :class:`~.fluid.PressureLaw` ``law`` (ρ0, K, ``background``, ``clamp``, ``floor``,
+    ``tensile_eps``), into the :class:`PressureTerms` ``terms``: per-particle P_i/ρ_i² with P_i the gauge pressure of eq. F3 plus the ambient ``background``
+    (eq. A1; 0 = gauge) and the clamp of the momentum equation (§4) at ``floor`` when ``clamp``; 1/ρ_i;
     and the artificial-pressure factor R_i of eq. F8 (0 unless ``tensile_eps`` > 0 and the gauge
     pressure is negative: the water in tension, whether or not an ambient shifts the momentum
     equation's pressure above zero, docs/model.md D13; the engine passes ``tensile_eps`` = 0 with
     the clamp, so the clamped pressure never enters R_i)."""
+    rho0, modulus, background = law.rho0, law.modulus, law.background
+    clamp_pressure, pressure_floor, tensile_eps = law.clamp, law.floor, law.tensile_eps
+    p_over_rho2, inv_rho, tensile = terms.p_over_rho2, terms.inv_rho, terms.tensile
     for i in prange(n_fluid):
         gauge = eos_pressure(rho[i], rho0, modulus)
         p = gauge + background
@@ -264,24 +283,31 @@ def _wall_forces_of(i, x, n_fluid, start, nbr, contact, wall_contact, excl_start
 
 
 @njit(cache=True, parallel=True, fastmath=SUMS)
-def pair_forces(x, v, m, n_fluid, start, nbr, fend, fpair, qpair, h, kind, mu, p_over_rho2, inv_rho, tensile, spacing,
-                contact, wall_contact, excl_start, excl_other, acc, fcontact, kcontact, fself):
+def pair_forces(x, v, m, n_fluid, nl, fluid, terms, contact, self_contact, out):
     """Evaluate the pair forces (eqs. F4, F5, F8, C1, SC1) at the positions of the last
     :func:`continuity_rates`.
 
-    ``fend``: where each fluid particle's fluid entries end (:func:`~.neighbours.fluid_ends`).
-    ``fpair``, ``qpair``: F_ij and q_ij of the continuity pass. ``tensile`` holds R_i of
-    :func:`pressure_terms`; the artificial pressure uses W(Δ) at the fluid ``spacing`` Δ.
-    ``contact`` = (r0, r_c, D_rep, D_att) of eq. C1; ``wall_contact`` = (d_c, k) of the wall
-    self-contact SC1 (d_c = 0: off), acting between wall particles that the
-    exclusion CSR (``excl_start``, ``excl_other``: the 1- and 2-rings) does not list.
+    ``nl``: the :class:`~.neighbours.NeighbourList`, its ``fpair``, ``qpair`` (F_ij and q_ij) those
+    of the continuity pass. ``fluid``: the :class:`~.fluid.FluidLaw` (h, kernel id, viscosity μ, and
+    the fluid ``spacing`` Δ at which the artificial pressure takes W(Δ)). ``terms``: the
+    :class:`PressureTerms` of :func:`pressure_terms` (``tensile`` holds R_i). ``contact``: the
+    :class:`~.coupling.ContactLaw` (r0, r_c, D_rep, D_att) of eq. C1; ``self_contact``: the
+    :class:`~.self_contact.SelfContactLaw` (d_c, k of the wall self-contact SC1, d_c = 0: off),
+    acting between wall particles that its exclusion CSR (the 1- and 2-rings) does not list.
 
-    Outputs (overwritten):
+    Outputs, the :class:`PairForces` ``out`` (overwritten):
       acc[i]      SPH acceleration of fluid particle i (pressure + viscosity); 0 for wall,
       fcontact[i] wall–fluid contact force on particle i (fluid and wall),
       kcontact[i] Σ |df/dr| over i's contact and self-contact pairs (time-step limit),
       fself[w]    self-contact force on wall particle w (wall-local).
     """
+    start, nbr, fend, fpair, qpair = nl.start, nl.nbr, nl.fend, nl.fpair, nl.qpair
+    h, kind, mu, spacing = fluid.h, fluid.kind, fluid.mu, fluid.spacing
+    p_over_rho2, inv_rho, tensile = terms.p_over_rho2, terms.inv_rho, terms.tensile
+    law = (contact.r0, contact.rc, contact.d_rep, contact.d_att)
+    wall_contact = (self_contact.d_c, self_contact.k)
+    excl_start, excl_other = self_contact.excl_start, self_contact.excl_other
+    acc, fcontact, kcontact, fself = out.acc, out.fcontact, out.kcontact, out.fself
     n = x.shape[0]
     eps2 = 0.01 * h * h
     w_scale = kernel_w_factor(h, kind) / kernel_w(spacing, h, kind)  # W_ij/W(Δ) = kernel_w_q(q_ij, w_scale)
@@ -295,11 +321,11 @@ def pair_forces(x, v, m, n_fluid, start, nbr, fend, fpair, qpair, h, kind, mu, p
     if tensile_on:
         for i in prange(n_fluid):
             _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fend, fpair, qpair, kind, mu, p_over_rho2, inv_rho,
-                             tensile, w_scale, eps2, contact, True, acc, fcontact, kcontact)
+                             tensile, w_scale, eps2, law, True, acc, fcontact, kcontact)
     else:  # no negative pressure anywhere (the usual case): the loop without the artificial pressure
         for i in prange(n_fluid):
             _fluid_forces_of(i, x, v, m, n_fluid, start, nbr, fend, fpair, qpair, kind, mu, p_over_rho2, inv_rho,
-                             tensile, w_scale, eps2, contact, False, acc, fcontact, kcontact)
+                             tensile, w_scale, eps2, law, False, acc, fcontact, kcontact)
     for i in prange(n_fluid, n):
-        _wall_forces_of(i, x, n_fluid, start, nbr, contact, wall_contact, excl_start, excl_other, acc, fcontact,
+        _wall_forces_of(i, x, n_fluid, start, nbr, law, wall_contact, excl_start, excl_other, acc, fcontact,
                         kcontact, fself)

@@ -21,6 +21,7 @@ CSR transpose, which for a symmetric list yields the same list sorted.
 """
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
@@ -216,6 +217,17 @@ def fluid_ends(start, nbr, n_fluid):
             e -= 1
         end[i] = e
     return end
+
+
+# A list as the pair kernels take it (a numba named tuple): the CSR (start, nbr), where each fluid
+# particle's fluid entries end (:func:`fluid_ends`), and the per-entry kernel factor F_ij and
+# q_ij = r_ij/h that the continuity pass stores for the force pass.
+NeighbourList = namedtuple("NeighbourList", "start nbr fend fpair qpair")
+
+
+def neighbour_list(start, nbr, n_fluid):
+    """The :class:`NeighbourList` of a CSR list with fluid particles 0 … n_fluid − 1 first."""
+    return NeighbourList(start, nbr, fluid_ends(start, nbr, n_fluid), np.zeros(nbr.shape[0]), np.zeros(nbr.shape[0]))
 
 
 @njit(cache=True)

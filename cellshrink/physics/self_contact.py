@@ -59,9 +59,14 @@ pressure (~1 kPa), far below the P_T0 design load.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
+
+# The law as the pair kernel takes it (a numba named tuple): range d_c (0 = off) and stiffness k of
+# eq. SC1, and the CSR of the excluded wall pairs (:func:`wall_exclusion_csr`, wall-local indices).
+SelfContactLaw = namedtuple("SelfContactLaw", "d_c k excl_start excl_other")
 
 __all__ = [
     "self_contact_force",

@@ -53,11 +53,13 @@ from ..geometry import (bond_incidence, bond_rest_areas, hinge_incidence, icosph
 from ..params import ModelParams
 from ..physics.ambient import volume_gradient
 from ..physics.bending import bending_forces, bending_workspace, hinge_angles, hinge_rest_state
+from ..physics.coupling import ContactLaw
+from ..physics.fluid import FluidLaw
 from ..physics.integrate import drift, kick
-from ..physics.interactions import pair_forces
+from ..physics.interactions import PairForces, PressureTerms, pair_forces
 from ..physics.intersection import wall_self_intersections
-from ..physics.neighbours import build_neighbour_list, max_displacement_sq
-from ..physics.self_contact import self_contact_strength, wall_exclusion_csr
+from ..physics.neighbours import NeighbourList, build_neighbour_list, max_displacement_sq
+from ..physics.self_contact import SelfContactLaw, self_contact_strength, wall_exclusion_csr
 from ..physics.wall import implicit_dashpot, wall_bond_forces
 
 BENCHMARK_THICKNESS = 0.8e-6  # m: ℓ_b = 6.3 rest bonds at level 4 and R_r = 40.7 µm
@@ -171,8 +173,10 @@ def _self_contact(w: _Wall, s: _State) -> None:
         s.nlist, s.rebuilds = (start, nbr, s.x.copy()), s.rebuilds + 1
     empty = np.zeros(0)
     no_fluid = np.zeros(0, np.int64)  # where the fluid entries end, for no fluid particle
-    pair_forces(s.x, s.v, s.m, 0, s.nlist[0], s.nlist[1], no_fluid, empty, empty, 1.0, 0, 0.0, empty, empty, empty, 1.0,
-                (1e-9, 1.5e-9, 0.0, 0.0), w.contact, w.excl[0], w.excl[1], *s.scratch, s.kc, s.fself)
+    nl = NeighbourList(s.nlist[0], s.nlist[1], no_fluid, empty, empty)
+    pair_forces(s.x, s.v, s.m, 0, nl, FluidLaw(1.0, 0, 0.0, 1.0, 0.0, False), PressureTerms(empty, empty, empty),
+                ContactLaw(1e-9, 1.5e-9, 0.0, 0.0), SelfContactLaw(*w.contact, *w.excl),
+                PairForces(*s.scratch, s.kc, s.fself))
 
 
 def _forces(w: _Wall, s: _State, v_target: float, k_control: float) -> tuple[float, float]:

@@ -318,7 +318,7 @@ def test_compressed_estimate_gets_the_seeded_imperfection():
     a, b = new_state(p, 0.1), new_state(p, 0.1)
     r = np.linalg.norm(a.x[a.n_fluid:], axis=1)
     assert np.array_equal(a.x, b.x)  # reproducible from numerics.seed
-    assert r.std() == pytest.approx(p.wall.imperfection * a.l0.mean(), rel=0.1)
+    assert r.std() == pytest.approx(p.wall.imperfection * a.mesh.l0.mean(), rel=0.1)
     other = new_state(_params(drying={"mode": "moisture"}, numerics={"seed": 3}), 0.1)
     assert not np.array_equal(other.x[a.n_fluid:], a.x[a.n_fluid:])
     above_rest = new_state(p, 0.5)

@@ -26,7 +26,7 @@ def test_ambient_pressure_leaves_the_net_wall_load_and_shifts_only_the_fluid():
     turgor (net normal load per area, contact plus ambient) drops by p_a × the projected area / area,
     and the fluid is pushed by its absolute pressure P + p_a."""
     gauge, ambient = _evaluated(0.0), _evaluated(P_A)
-    assert ambient.background == P_A
+    assert ambient.numerics.background == P_A
     nf = gauge.n_fluid
     np.testing.assert_array_equal(ambient.fcontact, gauge.fcontact)
     np.testing.assert_array_equal(ambient.fbond, gauge.fbond)
@@ -57,9 +57,9 @@ def test_ambient_pressure_only_below_the_walls_rest_size():
     """Above rest (X/X0 = 0.5: the wall in tension, the fluid in compression) the state runs without
     it, bit for bit; below rest (0.1, a compressed spherical estimate) with it."""
     above, above_gauge = _evaluated(P_A, 0.5), _evaluated(0.0, 0.5)
-    assert above.background == 0.0 and above.turgor == above_gauge.turgor
+    assert above.numerics.background == 0.0 and above.turgor == above_gauge.turgor
     np.testing.assert_array_equal(above.acc, above_gauge.acc)
-    assert _evaluated(P_A, 0.1).background == P_A
+    assert _evaluated(P_A, 0.1).numerics.background == P_A
 
 
 def test_the_default_ambient_pressure_is_four_buckling_pressures():
@@ -76,13 +76,14 @@ def test_the_contact_designed_for_the_ambient_only_below_rest():
     """contact.design_pressure = "ambient" (D14): D_rep, linear in the pressure eq. C3 designs it for,
     is p_a/P_T0 of the default below rest; above rest the state is the default's, bit for bit."""
     fresh, ambient = _evaluated(P_A, 0.5), _evaluated(P_A, 0.5, "ambient")
-    assert ambient.d_rep == fresh.d_rep
+    assert ambient.contact.d_rep == fresh.contact.d_rep
     np.testing.assert_array_equal(ambient.x, fresh.x)
     np.testing.assert_array_equal(ambient.acc, fresh.acc)
     fresh, ambient = _evaluated(P_A, 0.1), _evaluated(P_A, 0.1, "ambient")
     turgor_fresh = fresh.params.cell.turgor_fresh_pa
-    assert ambient.d_rep == pytest.approx(fresh.d_rep * P_A / turgor_fresh, rel=1e-9)
-    assert ambient.d_att == pytest.approx(ambient.params.contact.attraction_ratio * ambient.d_rep, rel=1e-12)
+    assert ambient.contact.d_rep == pytest.approx(fresh.contact.d_rep * P_A / turgor_fresh, rel=1e-9)
+    assert ambient.contact.d_att == pytest.approx(ambient.params.contact.attraction_ratio * ambient.contact.d_rep,
+                                                 rel=1e-12)
     # the softer contact stands the fluid closer to the wall: the layout's outer shell lies farther out
     def outer(s):
         centre = s.x[s.n_fluid:].mean(axis=0)

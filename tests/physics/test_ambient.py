@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from cellshrink.physics.ambient import ambient_pressure_forces
-from cellshrink.physics.fluid import eos_pressure
-from cellshrink.physics.interactions import pressure_terms
+from cellshrink.physics.fluid import PressureLaw, eos_pressure
+from cellshrink.physics.interactions import PressureTerms, pressure_terms
 from cellshrink.physics.wall import mesh_measures
 
 from meshes import icosphere
@@ -75,14 +75,14 @@ def test_background_pressure_shifts_the_momentum_pressure_only():
     """p_a enters P/ρ² of the momentum equation (A1); the artificial pressure's R_i (F8) stays that of the gauge pressure."""
     rho = np.array([999.0, 1000.0, 1000.5])
     n = len(rho)
-    pr, inv, tensile = np.zeros(n), np.zeros(n), np.zeros(n)
-    pressure_terms(rho, n, 1000.0, 20e6, 5e4, False, 0.0, 0.2, pr, inv, tensile)
+    pr, inv, tensile = terms = PressureTerms(np.zeros(n), np.zeros(n), np.zeros(n))
+    pressure_terms(rho, n, PressureLaw(1000.0, 20e6, 5e4, False, 0.0, 0.2), terms)
     gauge = eos_pressure(rho, 1000.0, 20e6)
     np.testing.assert_allclose(pr, (gauge + 5e4) / rho**2, rtol=1e-14)
     # the artificial pressure (F8) follows the gauge pressure: particle 0 (−20 kPa) is water in
     # tension, with or without the ambient that shifts the momentum pressure above zero
     with_ambient = tensile.copy()
     assert with_ambient[0] == pytest.approx(0.2 * 20e3 / 999.0**2, rel=1e-12) and with_ambient[1:].sum() == 0.0
-    pressure_terms(rho, n, 1000.0, 20e6, 0.0, False, 0.0, 0.2, pr, inv, tensile)
+    pressure_terms(rho, n, PressureLaw(1000.0, 20e6, 0.0, False, 0.0, 0.2), terms)
     np.testing.assert_array_equal(tensile, with_ambient)
     np.testing.assert_allclose(pr, gauge / rho**2, rtol=1e-14)

@@ -20,11 +20,12 @@ import numpy as np
 import pytest
 
 from cellshrink.geometry import bond_incidence, bond_rest_areas, icosphere, icosphere_along_curve, mesh_edges
-from cellshrink.physics.coupling import contact_force, contact_potential, contact_stiffness
-from cellshrink.physics.fluid import summation_density
-from cellshrink.physics.interactions import continuity_rates, pair_forces, pressure_terms
+from cellshrink.physics.coupling import ContactLaw, contact_force, contact_potential, contact_stiffness
+from cellshrink.physics.fluid import FluidLaw, PressureLaw, summation_density
+from cellshrink.physics.interactions import PairForces, PressureTerms, continuity_rates, pair_forces, pressure_terms
 from cellshrink.physics.kernel import KERNEL_IDS, kernel_f, kernel_w
-from cellshrink.physics.neighbours import build_neighbour_list, fluid_ends
+from cellshrink.physics.neighbours import build_neighbour_list, fluid_ends, neighbour_list
+from cellshrink.physics.self_contact import SelfContactLaw
 from cellshrink.physics.wall import (DASHPOT_BLOCKS, bond_energy, bond_force, bond_tangent_stiffness,
                                      dashpot_sweep_order, dashpot_workspace, implicit_dashpot, wall_bond_forces)
 
@@ -152,15 +153,10 @@ def _density(x, m, n_fluid, start, nbr, h, kind):
     return rho
 
 
-def _pair_buffers(nbr):
-    """The per-entry F_ij and q_ij arrays the continuity pass fills and the force pass reads."""
-    return np.zeros(nbr.shape[0]), np.zeros(nbr.shape[0])
-
-
 def _continuity(x, v, m, rho, n_fluid, start, nbr, h, kind, diffusion, corrected, drho):
     """The continuity pass with the list's fluid ends and fresh per-entry buffers."""
-    continuity_rates(x, v, m, rho, n_fluid, start, nbr, fluid_ends(start, nbr, n_fluid), h, kind, diffusion, corrected,
-                     drho, *_pair_buffers(nbr))
+    continuity_rates(x, v, m, rho, n_fluid, neighbour_list(start, nbr, n_fluid),
+                     FluidLaw(h, kind, 0.0, h / 1.3, diffusion, corrected), drho)
 
 
 def _forces(x, v, m, rho, n_fluid, start, nbr, h, kind, modulus=K_EOS, mu=0.0, clamp=False,
@@ -171,17 +167,15 @@ def _forces(x, v, m, rho, n_fluid, start, nbr, h, kind, modulus=K_EOS, mu=0.0, c
     kc = np.zeros(n)
     # the engine's sequence: kernel factors from the continuity pass, per-particle pressure terms,
     # then the force pass
-    fpair, qpair = _pair_buffers(nbr)
-    fend = fluid_ends(start, nbr, n_fluid)
-    continuity_rates(x, v, m, rho, n_fluid, start, nbr, fend, h, kind, 0.0, False, np.zeros(n), fpair, qpair)
-    pr = np.zeros(n_fluid)
-    inv = np.zeros(n_fluid)
-    tensile = np.zeros(n_fluid)
-    pressure_terms(rho, n_fluid, RHO0, modulus, 0.0, clamp, 0.0, tensile_eps, pr, inv, tensile)
+    nl = neighbour_list(start, nbr, n_fluid)
+    fluid = FluidLaw(h, kind, mu, h / 1.3, 0.0, False)
+    continuity_rates(x, v, m, rho, n_fluid, nl, fluid, np.zeros(n))
+    terms = PressureTerms(np.zeros(n_fluid), np.zeros(n_fluid), np.zeros(n_fluid))
+    pressure_terms(rho, n_fluid, PressureLaw(RHO0, modulus, 0.0, clamp, 0.0, tensile_eps), terms)
     n_wall = n - n_fluid
-    no_exclusions = np.zeros(n_wall + 1, np.int64), np.zeros(0, np.int64)
-    pair_forces(x, v, m, n_fluid, start, nbr, fend, fpair, qpair, h, kind, mu, pr, inv, tensile, h / 1.3,
-                (r0, rc, d_rep, d_att), (0.0, 0.0), *no_exclusions, acc, fc, kc, np.zeros((n_wall, 3)))
+    no_self_contact = SelfContactLaw(0.0, 0.0, np.zeros(n_wall + 1, np.int64), np.zeros(0, np.int64))
+    pair_forces(x, v, m, n_fluid, nl, fluid, terms, ContactLaw(r0, rc, d_rep, d_att), no_self_contact,
+                PairForces(acc, fc, kc, np.zeros((n_wall, 3))))
     return acc, fc, kc
 
 
@@ -647,9 +641,10 @@ def test_vector_pair_passes_thread_independent_and_match_plain_sums():
     n = x.shape[0]
 
     def passes(kind, corrected):
-        fpair, qpair = _pair_buffers(nbr)
+        nl = neighbour_list(start, nbr, n_f)
+        fpair, qpair = nl.fpair, nl.qpair
         drho = np.zeros(n)
-        continuity_rates(x, v, m, rho, n_f, start, nbr, fend, h, kind, 0.0, corrected, drho, fpair, qpair)
+        continuity_rates(x, v, m, rho, n_f, nl, FluidLaw(h, kind, 0.0, h / 1.3, 0.0, corrected), drho)
         acc = _forces(x, v, m, rho, n_f, start, nbr, h, kind, mu=0.1, tensile_eps=0.2)
         out = np.zeros(n_f)
         shepard_density(x, m, rho, n_f, start, nbr, fend, h, kind, out)

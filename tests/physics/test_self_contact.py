@@ -11,6 +11,7 @@ import pytest
 
 from cellshrink.geometry import icosphere, mesh_edges
 from cellshrink.physics.self_contact import (
+    SelfContactLaw,
     is_excluded,
     self_contact_energy_bruteforce,
     self_contact_force,
@@ -453,8 +454,10 @@ def test_neighbour_loop_equals_reference_loop(squashed):
     """The engine's pass (wall-wall pairs from the cell list, physics/interactions.pair_forces)
     gives the same self-contact forces as the brute-force reference, bitwise per particle up to
     summation order, and adds them to the contact stiffness of the time-step limit."""
-    from cellshrink.physics.interactions import pair_forces
-    from cellshrink.physics.neighbours import build_neighbour_list, fluid_ends
+    from cellshrink.physics.coupling import ContactLaw
+    from cellshrink.physics.fluid import FluidLaw
+    from cellshrink.physics.interactions import PairForces, PressureTerms, pair_forces
+    from cellshrink.physics.neighbours import build_neighbour_list, neighbour_list
 
     x, n_fluid, n_wall, start, other = squashed
     d_c, k = A_REST, K_TEST
@@ -466,10 +469,9 @@ def test_neighbour_loop_equals_reference_loop(squashed):
     nl_start, nl = build_neighbour_list(x, is_wall, 1e-9, 1e-9, 1.05 * d_c)[:2]
     acc, fc, kc, fself = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros((n_wall, 3))
     zeros = np.zeros(n_fluid)
-    pair_forces(x, np.zeros((n, 3)), np.ones(n), n_fluid, nl_start, nl, fluid_ends(nl_start, nl, n_fluid),
-                np.zeros(nl.shape[0]), np.zeros(nl.shape[0]),
-                1e-9, 0, 0.0, zeros, np.ones(n_fluid), zeros, 1e-9, (1e-9, 1.5e-9, 0.0, 0.0), (d_c, k), start, other,
-                acc, fc, kc, fself)
+    pair_forces(x, np.zeros((n, 3)), np.ones(n), n_fluid, neighbour_list(nl_start, nl, n_fluid),
+                FluidLaw(1e-9, 0, 0.0, 1e-9, 0.0, False), PressureTerms(zeros, np.ones(n_fluid), zeros),
+                ContactLaw(1e-9, 1.5e-9, 0.0, 0.0), SelfContactLaw(d_c, k, start, other), PairForces(acc, fc, kc, fself))
     ref = _forces(x, n_fluid, n_wall, d_c, k, start, other)
     np.testing.assert_allclose(fself, ref, rtol=0, atol=1e-13 * np.abs(ref).max())
     assert np.abs(ref).max() > 0 and np.all(fc == 0.0) and np.all(acc == 0.0)
