@@ -1,8 +1,21 @@
 """The right-hand side of one cell: neighbour list, density rate and forces (docs/model.md §4–§7).
 
 Each function reads and writes a :class:`~.state.CellState`; the physics itself is in the numba
-kernels of :mod:`cellshrink.physics`, one module per law. A new force law is one kernel module,
-one call in :func:`evaluate` and one test file.
+kernels of :mod:`cellshrink.physics`, one module per law, each taking its inputs as a few named
+tuples (the list, the law's numbers, its outputs). A new force law is
+
+* one kernel module ``cellshrink/physics/<law>.py`` (pure numba): from the positions (velocities …)
+  and its numbers (a named tuple declared there) it writes its force into an (N, 3) array, or a
+  wall-local (N_w, 3) one, and, if it limits Δt, adds its stiffness to ``kcontact`` or ``kt_wall``;
+* one state field in :class:`~.state.CellState` (``__slots__`` and the constructor): that array,
+  listed in ``forces`` or ``wall_forces``, which :func:`~cellshrink.physics.integrate.total_acceleration`
+  sums into the accelerations (the law's numbers, if the parameters give them once, a second field
+  set beside it; its parameters themselves are declared in :mod:`cellshrink.params`);
+* one call in :func:`evaluate`, before ``total_acceleration``;
+* one test file ``tests/physics/test_<law>.py``.
+
+The checkpoint needs nothing: it holds the accelerations, and the next :func:`evaluate` recomputes
+every force.
 """
 
 from __future__ import annotations
@@ -104,14 +117,12 @@ def evaluate(s: CellState) -> None:
     pressure_terms(s.rho, nf, n.pressure, s.fluid_terms)
     pair_forces(s.x, s.v, s.m, nf, s.neighbours.list, fluid_law(s), s.fluid_terms, s.contact, s.self_contact,
                 s.pair_out)
-    wall_bond_forces(s.x, s.v, nf, mesh.bonds, mesh.l0, mesh.area0, mesh.inc_start, mesh.inc_bond, mesh.inc_other,
-                     n.wall_tension, n.gamma_explicit, s.fbond, s.kt_wall)
+    wall_bond_forces(s.x, s.v, nf, s.wall_bonds, n.wall_tension, n.gamma_explicit, s.fbond, s.kt_wall)
     if n.bending:
-        s.bending_energy = bending_forces(s.x, nf, mesh.hinges, mesh.theta0, mesh.k_hinge, mesh.hinge_start,
-                                          mesh.hinge_index, mesh.hinge_slot, *s.hinge_work, s.fbond, s.kbend)
+        s.bending_energy = bending_forces(s.x, nf, s.hinges, s.hinge_work, s.fbond, s.kbend)
         s.kt_wall += s.kbend  # the wall-spring limit of Δt covers the bending stiffness (eq. B5)
     projected = ambient_pressure_forces(s.x, nf, mesh.triangles, p_a, s.fambient) if p_a > 0.0 else 0.0
-    total_acceleration(s.m, nf, s.acc_sph, s.fcontact, s.fbond, s.fself, s.fambient, s.acc)
+    total_acceleration(s.m, nf, s.acc_sph, s.forces, s.wall_forces, s.acc)
     s.volume, s.wall_area = mesh_measures(s.x, nf, mesh.triangles, s.normals)
     load, load_abs = wall_normal_load(s.fcontact, nf, s.normals)
     load -= p_a * projected

@@ -13,14 +13,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import ModelParams
-from ..physics.bending import bending_workspace
+from ..physics.bending import Hinges, bending_workspace
 from ..physics.coupling import ContactLaw
 from ..physics.fluid import eos_pressure
 from ..physics.interactions import PairForces, PressureTerms
 from ..physics.neighbours import NeighbourList
 from ..physics.self_contact import SelfContactLaw
 from ..physics.transfer import fluid_mass
-from ..physics.wall import dashpot_workspace
+from ..physics.wall import WallBonds, dashpot_workspace
 from .layout import Layout
 from .numerics import resolve_numerics
 from .targets import StateTargets
@@ -71,7 +71,8 @@ class CellState:
     """All data of one cell run, allocated from a :class:`~.layout.Layout`.
 
     Every field is declared here (``__slots__``), in groups: ``mesh`` (the wall's topology and rest
-    geometry, fixed: :class:`~.layout.WallMesh`), ``neighbours`` (:class:`Neighbours`), ``contact``
+    geometry, fixed: :class:`~.layout.WallMesh`; its bonds and hinges as the wall kernels take them,
+    ``wall_bonds`` and ``hinges``), ``neighbours`` (:class:`Neighbours`), ``contact``
     (the wall–fluid contact law's current numbers, :class:`~cellshrink.physics.coupling.ContactLaw`,
     set at each rebuild), ``self_contact`` (the wall self-contact law,
     :class:`~cellshrink.physics.self_contact.SelfContactLaw`), ``numerics`` (the options resolved
@@ -81,12 +82,14 @@ class CellState:
     """
 
     __slots__ = (
-        "params", "targets", "mesh", "numerics", "self_contact", "contact", "neighbours",
+        "params", "targets", "numerics",
+        # the wall mesh, and its parts as the wall kernels take them; the laws between particles
+        "mesh", "wall_bonds", "hinges", "self_contact", "contact", "neighbours",
         # particles
         "n_fluid", "n_wall", "x", "v", "m", "rho", "is_wall", "drho", "rho_tmp",
         # forces: the laws' outputs, and the groups the pair kernels take
         "acc", "acc_sph", "fcontact", "kcontact", "fbond", "kt_wall", "fself", "fambient", "kbend", "normals",
-        "fluid_terms", "pair_out", "hinge_work", "dashpot_work", "bending_energy",
+        "forces", "wall_forces", "fluid_terms", "pair_out", "hinge_work", "dashpot_work", "bending_energy",
         # time, step and the transfer law
         "t", "step_count", "dt", "last_dt", "limiter", "limiter_counts", "h", "rebuilds", "pair_evaluations",
         "tau_eff", "tau_moisture", "mass_delivered", "mass_initial", "turgor_filtered",
@@ -113,6 +116,9 @@ class CellState:
         self.n_fluid, self.n_wall = n_f, n_w
         self.h = params.resolution.smoothing_eta * layout.spacing
         self.numerics = resolve_numerics(params, targets, self.h)
+        self.wall_bonds = WallBonds(mesh.bonds, mesh.l0, mesh.area0, mesh.inc_start, mesh.inc_bond, mesh.inc_other)
+        self.hinges = Hinges(mesh.hinges, mesh.theta0, mesh.k_hinge, mesh.hinge_start, mesh.hinge_index,
+                             mesh.hinge_slot)
         self.self_contact = SelfContactLaw(*mesh.self_contact, mesh.excl_start, mesh.excl_other)
         self.contact = ContactLaw(0.0, 0.0, 0.0, 0.0)  # set from the spacing and wall area at each rebuild
         self._particles(layout)
@@ -133,7 +139,8 @@ class CellState:
         self.mass_delivered = 0.0
         self.mass_initial = fluid_mass(self.m, n_f)
         # two-stage low-pass filter of the turgor seen by the transfer law (docs/model.md D2)
-        self.turgor_filtered = np.array([targets.turgor, targets.turgor]) if self.numerics.turgor_mode else np.zeros(2)
+        turgor_mode = self.numerics.turgor_mode
+        self.turgor_filtered = np.array([targets.turgor, targets.turgor]) if turgor_mode else np.zeros(2)
         self.turgor = 0.0
         self.turgor_abs = 0.0
         self.volume = self.wall_area = 0.0
@@ -162,6 +169,10 @@ class CellState:
         self.fambient = np.zeros((n_w, 3))  # the outside pressure's load (eq. A1), zero when p_a = 0
         self.kbend = np.zeros(n_w)
         self.normals = np.zeros((n_w, 3))
+        # the force fields summed into the accelerations (physics.integrate.total_acceleration), in
+        # this order: (N, 3) on every particle, then the wall-local (N_w, 3) ones
+        self.forces = (self.fcontact,)
+        self.wall_forces = (self.fbond, self.fself, self.fambient)
         self.fluid_terms = PressureTerms(np.zeros(n_f), np.zeros(n_f), np.zeros(n_f))  # P/ρ², 1/ρ, R (eq. F8)
         self.pair_out = PairForces(self.acc_sph, self.fcontact, self.kcontact, self.fself)
         self.hinge_work = bending_workspace(self.mesh.hinges.shape[0] if self.numerics.bending else 0)

@@ -40,11 +40,19 @@ Arrays: x (N,3) global positions (fluid first), hinges (H,4) wall-local; forces 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
 
 from .vec3 import cross, dot, scale, sub
+
+# The hinges as :func:`bending_forces` takes them (a numba named tuple): the (H, 4) hinge array
+# [e0, e1, a, b], rest angles θ̄ and stiffnesses k_e (eq. B2), and the CSR of (hinge, slot) per wall
+# particle (geometry.hinge_incidence).
+Hinges = namedtuple("Hinges", "hinges theta0 k_hinge inc_start inc_hinge inc_slot")
+# Its per-hinge scratch (:func:`bending_workspace`): slot forces, slot stiffness bounds, energies.
+BendingWork = namedtuple("BendingWork", "force stiff energy")
 
 
 @njit(cache=True, inline="always")
@@ -121,11 +129,11 @@ def hinge_rest_state(x_rest, hinges, kappa: float) -> tuple[np.ndarray, np.ndarr
     return theta0, k_hinge
 
 
-def bending_workspace(n_hinges: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def bending_workspace(n_hinges: int) -> BendingWork:
     """Scratch arrays for ``bending_forces``: per-hinge slot forces (H,4,3), slot stiffness
     bounds (H,4) and hinge energies (H,). Allocate once per run."""
     n = int(n_hinges)
-    return np.zeros((n, 4, 3)), np.zeros((n, 4)), np.zeros(n)
+    return BendingWork(np.zeros((n, 4, 3)), np.zeros((n, 4)), np.zeros(n))
 
 
 @njit(cache=True)
@@ -140,18 +148,21 @@ def bending_energy(x, n_fluid, hinges, theta0, k_hinge):
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def bending_forces(x, n_fluid, hinges, theta0, k_hinge, inc_start, inc_hinge, inc_slot,
-                   hinge_force, hinge_stiff, hinge_en, force_out, k_bend_out):
-    """Add the bending forces −∇E (eqs. B3, B4) to ``force_out`` (n_wall,3, wall-local); write the
-    per-particle stiffness bound k_bend (eq. B5) into ``k_bend_out`` (n_wall,); return E.
+def bending_forces(x, n_fluid, hinge_set, work, force_out, k_bend_out):
+    """Add the bending forces −∇E (eqs. B3, B4) of the :class:`Hinges` ``hinge_set`` to
+    ``force_out`` (n_wall,3, wall-local); write the per-particle stiffness bound k_bend (eq. B5)
+    into ``k_bend_out`` (n_wall,); return E.
 
     Pass 1 (prange over hinges) writes each hinge's four slot forces, slot stiffness bounds and
-    energy into the scratch arrays ``hinge_force`` (H,4,3), ``hinge_stiff`` (H,4), ``hinge_en``
-    (H,) (see ``bending_workspace``). Pass 2 (prange over wall particles) gathers each particle's
+    energy into the :class:`BendingWork` ``work`` (``force`` (H,4,3), ``stiff`` (H,4), ``energy``
+    (H,); see ``bending_workspace``). Pass 2 (prange over wall particles) gathers each particle's
     own (hinge, slot) entries in the fixed CSR order of ``geometry.hinge_incidence``
     (``inc_start``, ``inc_hinge``, ``inc_slot``). E is summed serially in hinge order, so every
     output is independent of the thread count.
     """
+    hinges, theta0, k_hinge = hinge_set.hinges, hinge_set.theta0, hinge_set.k_hinge
+    inc_start, inc_hinge, inc_slot = hinge_set.inc_start, hinge_set.inc_hinge, hinge_set.inc_slot
+    hinge_force, hinge_stiff, hinge_en = work.force, work.stiff, work.energy
     n_h = hinges.shape[0]
     g = hinge_force
     for h in prange(n_h):

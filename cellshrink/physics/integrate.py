@@ -18,28 +18,34 @@ def owned_rows(part, parts, n_fluid, n):
 
 
 @njit(cache=True)
-def _total_acceleration_rows(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, lo, hi):
+def _total_acceleration_rows(m, n_fluid, acc_sph, forces, wall_forces, acc, lo, hi):
     for i in range(lo, hi):
         inv = 1.0 / m[i]
         if i < n_fluid:
             for d in range(3):
-                acc[i, d] = acc_sph[i, d] + fcontact[i, d] * inv
+                f = forces[0][i, d]
+                for k in range(1, len(forces)):
+                    f += forces[k][i, d]
+                acc[i, d] = acc_sph[i, d] + f * inv
         else:
             w = i - n_fluid
             for d in range(3):
-                acc[i, d] = (fbond[w, d] + fcontact[i, d] + fself[w, d] + fambient[w, d]) * inv
+                f = forces[0][i, d]
+                for k in range(1, len(forces)):
+                    f += forces[k][i, d]
+                for k in range(len(wall_forces)):
+                    f += wall_forces[k][w, d]
+                acc[i, d] = f * inv
 
 
 @njit(cache=True, parallel=True)
-def _total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, parts):
-    """a_i = a_sph + f_contact/m for fluid; (f_bond + f_contact + f_self + f_ambient)/m for wall
-    (f_bond holds the bond, dashpot and bending forces, f_self the self-contact, f_ambient the
-    outside pressure of eq. A1). Each thread takes its share of the fluid and its share of the wall,
-    the particles its pair and wall loops take (D16); ``parts`` is the thread count."""
+def _total_acceleration(m, n_fluid, acc_sph, forces, wall_forces, acc, parts):
+    """See :func:`total_acceleration`. Each thread takes its share of the fluid and its share of the
+    wall, the particles its pair and wall loops take (D16); ``parts`` is the thread count."""
     for p in prange(parts):
         lo_f, hi_f, lo_w, hi_w = owned_rows(p, parts, n_fluid, m.shape[0])
-        _total_acceleration_rows(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, lo_f, hi_f)
-        _total_acceleration_rows(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, lo_w, hi_w)
+        _total_acceleration_rows(m, n_fluid, acc_sph, forces, wall_forces, acc, lo_f, hi_f)
+        _total_acceleration_rows(m, n_fluid, acc_sph, forces, wall_forces, acc, lo_w, hi_w)
 
 
 @njit(cache=True)
@@ -61,11 +67,13 @@ def _add_scaled(y, dydt, dt, n_fluid, parts):
         _add_scaled_rows(y, dydt, dt, lo_w, hi_w)
 
 
-def total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc):
-    """a_i = a_sph + f_contact/m for fluid; (f_bond + f_contact + f_self + f_ambient)/m for wall
-    (f_bond holds the bond, dashpot and bending forces, f_self the self-contact, f_ambient the
-    outside pressure of eq. A1), written into ``acc``."""
-    _total_acceleration(m, n_fluid, acc_sph, fcontact, fbond, fself, fambient, acc, numba.get_num_threads())
+def total_acceleration(m, n_fluid, acc_sph, forces, wall_forces, acc):
+    """a_i = a_sph,i + Σ f_i/m_i over the (N, 3) force arrays of the tuple ``forces`` (at least one;
+    the engine's: the wall–fluid contact) for fluid particles; Σ f_i/m_i over ``forces`` and the
+    wall-local (N_w, 3) arrays of ``wall_forces`` for wall particles (the engine's: bond, dashpot
+    and bending forces, self-contact, the outside pressure of eq. A1), written into ``acc``. The
+    forces are summed in the order of the tuples, ``forces`` first."""
+    _total_acceleration(m, n_fluid, acc_sph, forces, wall_forces, acc, numba.get_num_threads())
 
 
 def kick(v, acc, dt, n_fluid):

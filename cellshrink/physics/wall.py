@@ -9,11 +9,17 @@ area A_b; they never enter the neighbour search. Wall particle w is global parti
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
 
 from .vec3 import dot, sub, triangle_terms
+
+# The bonds as :func:`wall_bond_forces` takes them (a numba named tuple): the (E, 2) edge array,
+# rest lengths l0 and rest areas A_b per bond, and the CSR of bonds per wall particle
+# (geometry.bond_incidence: start, bond index, other end).
+WallBonds = namedtuple("WallBonds", "bonds l0 area inc_start inc_bond inc_other")
 
 
 @njit(cache=True, inline="always")
@@ -41,12 +47,13 @@ def bond_tangent_stiffness(length: float, l0: float, area: float, g_t: float) ->
 
 
 @njit(cache=True, parallel=True)
-def wall_bond_forces(x, v, n_fluid, bonds, l0, area, inc_start, inc_bond, inc_other, g_t,
-                     gamma_explicit, force, kt_max_out):
-    """Gather bond forces on each wall particle over its incident bonds (each bond evaluated by
-    both ends, exactly antisymmetric). Adds the explicit dashpot f = −γ((v_k − v_j)·ê)ê when
-    ``gamma_explicit`` > 0. Writes ``force[w]`` (wall-local) and, per wall particle, the largest
-    tangent stiffness of its bonds into ``kt_max_out[w]``."""
+def wall_bond_forces(x, v, n_fluid, wall, g_t, gamma_explicit, force, kt_max_out):
+    """Gather bond forces on each wall particle over its incident bonds of the :class:`WallBonds`
+    ``wall`` (each bond evaluated by both ends, exactly antisymmetric), ``g_t`` = G·T0. Adds the
+    explicit dashpot f = −γ((v_k − v_j)·ê)ê when ``gamma_explicit`` > 0. Writes ``force[w]``
+    (wall-local) and, per wall particle, the largest tangent stiffness of its bonds into
+    ``kt_max_out[w]``."""
+    l0, area, inc_start, inc_bond, inc_other = wall.l0, wall.area, wall.inc_start, wall.inc_bond, wall.inc_other
     n_wall = inc_start.shape[0] - 1
     for w in prange(n_wall):
         i = n_fluid + w

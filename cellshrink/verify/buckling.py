@@ -52,7 +52,7 @@ from ..geometry import (bond_incidence, bond_rest_areas, hinge_incidence, icosph
                         mesh_edges, mesh_hinges)
 from ..params import ModelParams
 from ..physics.ambient import volume_gradient
-from ..physics.bending import bending_forces, bending_workspace, hinge_angles, hinge_rest_state
+from ..physics.bending import Hinges, bending_forces, bending_workspace, hinge_angles, hinge_rest_state
 from ..physics.coupling import ContactLaw
 from ..physics.fluid import FluidLaw
 from ..physics.integrate import drift, kick
@@ -60,7 +60,7 @@ from ..physics.interactions import PairForces, PressureTerms, pair_forces
 from ..physics.intersection import wall_self_intersections
 from ..physics.neighbours import NeighbourList, build_neighbour_list, max_displacement_sq
 from ..physics.self_contact import SelfContactLaw, self_contact_strength, wall_exclusion_csr
-from ..physics.wall import implicit_dashpot, wall_bond_forces
+from ..physics.wall import WallBonds, implicit_dashpot, wall_bond_forces
 
 BENCHMARK_THICKNESS = 0.8e-6  # m: ℓ_b = 6.3 rest bonds at level 4 and R_r = 40.7 µm
 SKIN = 0.2  # neighbour-list skin for the self-contact pairs, in units of d_c
@@ -181,9 +181,9 @@ def _self_contact(w: _Wall, s: _State) -> None:
 
 def _forces(w: _Wall, s: _State, v_target: float, k_control: float) -> tuple[float, float]:
     """All wall forces (W1, B3/B4, SC1, pressure p = K_c (V − V*)/V_rest) into s.acc; returns (V, p)."""
-    wall_bond_forces(s.x, s.v, 0, w.bonds, w.l0, w.area0, *w.bond_csr, w.g_t, 0.0, s.f, s.kt)
+    wall_bond_forces(s.x, s.v, 0, WallBonds(w.bonds, w.l0, w.area0, *w.bond_csr), w.g_t, 0.0, s.f, s.kt)
     if w.kappa > 0.0:
-        bending_forces(s.x, 0, w.hinges, *w.bend, *s.bend_ws, s.f, s.kb)
+        bending_forces(s.x, 0, Hinges(w.hinges, *w.bend), s.bend_ws, s.f, s.kb)
     if w.contact[0] > 0.0:
         _self_contact(w, s)
     vol = volume_gradient(s.x, 0, w.triangles, s.gradv)

@@ -17,6 +17,7 @@ import pytest
 
 from cellshrink.geometry import hinge_incidence, icosphere, mesh_edges, mesh_hinges
 from cellshrink.physics.bending import (
+    Hinges,
     bending_energy,
     bending_forces,
     bending_workspace,
@@ -33,7 +34,7 @@ def _forces(x, n_fluid, hinges, theta0, k_hinge, n_wall, force0=None):
     work = bending_workspace(hinges.shape[0])
     force = np.zeros((n_wall, 3)) if force0 is None else force0.copy()
     k_bend = np.zeros(n_wall)
-    energy = bending_forces(x, n_fluid, hinges, theta0, k_hinge, *inc, *work, force, k_bend)
+    energy = bending_forces(x, n_fluid, Hinges(hinges, theta0, k_hinge, *inc), work, force, k_bend)
     return energy, force, k_bend, work[2].copy()
 
 

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from cellshrink.geometry import bond_incidence, bond_rest_areas, icosphere, mesh_edges
-from cellshrink.physics.wall import wall_bond_forces
+from cellshrink.physics.wall import WallBonds, wall_bond_forces
 from cellshrink.verify import (
     benchmark_params,
     benchmark_rest_radius,
@@ -112,8 +112,8 @@ def test_uniform_dilation_follows_wall_law():
     for lam in (0.99, 1.01):
         x = rest * lam
         f, kt = np.zeros_like(x), np.zeros(x.shape[0])
-        wall_bond_forces(x, np.zeros_like(x), 0, edges, l0, area0, *bond_incidence(x.shape[0], edges), g * t0, 0.0,
-                         f, kt)
+        wall_bond_forces(x, np.zeros_like(x), 0, WallBonds(edges, l0, area0, *bond_incidence(x.shape[0], edges)),
+                         g * t0, 0.0, f, kt)
         grad = -pressure_nodal_forces(x, tri, 1.0)[0]
         p_in = -np.sum(f * grad) / np.sum(grad * grad)
         law = 2 * g * t0 / radius * (lam - lam**-5)

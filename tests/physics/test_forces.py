@@ -26,7 +26,7 @@ from cellshrink.physics.interactions import PairForces, PressureTerms, continuit
 from cellshrink.physics.kernel import KERNEL_IDS, kernel_f, kernel_w
 from cellshrink.physics.neighbours import build_neighbour_list, fluid_ends, neighbour_list
 from cellshrink.physics.self_contact import SelfContactLaw
-from cellshrink.physics.wall import (DASHPOT_BLOCKS, bond_energy, bond_force, bond_tangent_stiffness,
+from cellshrink.physics.wall import (DASHPOT_BLOCKS, WallBonds, bond_energy, bond_force, bond_tangent_stiffness,
                                      dashpot_sweep_order, dashpot_workspace, implicit_dashpot, wall_bond_forces)
 
 KINDS = sorted(KERNEL_IDS.items())
@@ -368,7 +368,7 @@ def test_wall_bond_forces_sum_to_zero(gamma):
     v = rng.normal(0.0, 0.1, x.shape)
     force = np.zeros((n_w, 3))
     kt = np.zeros(n_w)
-    wall_bond_forces(x, v, nf, bonds, l0, area, s, b, o, G_T, gamma, force, kt)
+    wall_bond_forces(x, v, nf, WallBonds(bonds, l0, area, s, b, o), G_T, gamma, force, kt)
     assert np.abs(force).max() > 0.0
     assert np.all(np.abs(force.sum(axis=0)) <= 1e-12 * np.abs(force).sum())
     # reference: per-bond evaluation scattered to both ends

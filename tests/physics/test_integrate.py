@@ -31,7 +31,7 @@ def test_total_acceleration_fluid_and_wall():
     fself = np.array([[0, 0, 8.0]])
     acc = np.zeros((3, 3))
     fambient = np.array([[8.0, 0, 0]])
-    total_acceleration(m, 2, acc_sph, fcontact, fbond, fself, fambient, acc)
+    total_acceleration(m, 2, acc_sph, (fcontact,), (fbond, fself, fambient), acc)
     np.testing.assert_array_equal(acc, [[2.0, 0, 0], [0, 1.0, 1.0], [2.0, 2.0, 1.0]])
 
 

@@ -17,7 +17,7 @@ import pytest
 from cellshrink import theory
 from cellshrink.geometry import bond_incidence, bond_rest_areas, icosphere, mesh_edges
 from cellshrink.params import ModelParams
-from cellshrink.physics.wall import bond_force, mesh_measures, wall_bond_forces
+from cellshrink.physics.wall import WallBonds, bond_force, mesh_measures, wall_bond_forces
 
 G_APPLE = 18e6
 T0_APPLE = 126e-9
@@ -44,8 +44,8 @@ def _held_pressures(n_sub, lam):
     n_w = x.shape[0]
     force = np.zeros((n_w, 3))
     kt = np.zeros(n_w)
-    wall_bond_forces(x, np.zeros_like(x), 0, edges, l0, area, start, bond, other,
-                     G_APPLE * T0_APPLE, 0.0, force, kt)
+    wall_bond_forces(x, np.zeros_like(x), 0, WallBonds(edges, l0, area, start, bond, other), G_APPLE * T0_APPLE, 0.0,
+                     force, kt)
     normals = np.zeros((n_w, 3))
     volume, mesh_area = mesh_measures(x, 0, tris, normals)
     p_normal = -float(np.sum(force * normals)) / mesh_area
