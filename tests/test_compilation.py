@@ -59,6 +59,44 @@ def test_pair_loop_is_vectorised_without_hardware_gathers(tmp_path):
     assert done.stdout.split() == ["True", "False", "True"]
 
 
+_PAIR_ASM = """
+import numpy as np
+import numba.core.config as config
+from cellshrink.physics.coupling import ContactLaw
+from cellshrink.physics.fluid import FluidLaw
+from cellshrink.physics.interactions import PairForces, PressureTerms, continuity_rates, pair_forces
+from cellshrink.physics.neighbours import neighbour_list
+from cellshrink.physics.self_contact import SelfContactLaw
+n_f, n_w = 64, 16
+n = n_f + n_w
+rng = np.random.default_rng(1)
+x, v = rng.random((n, 3)), rng.random((n, 3))
+start = np.arange(0, 8 * n + 1, 8, dtype=np.int64)
+nbr = np.sort(((np.arange(8 * n, dtype=np.int64) * 7) % n).reshape(n, 8), axis=1).ravel()
+nl = neighbour_list(start, nbr, n_f)
+fluid = FluidLaw(0.3, 0, 1e-3, 0.3 / 1.3, 0.0, True)
+continuity_rates(x, v, np.ones(n), np.full(n, 1000.0), n_f, nl, fluid, np.zeros(n))
+pair_forces(x, v, np.ones(n), n_f, nl, fluid, PressureTerms(np.zeros(n_f), np.ones(n_f), np.zeros(n_f)),
+            ContactLaw(0.01, 0.02, 1.0, 0.5), SelfContactLaw(0.0, 0.0, np.zeros(n_w + 1, np.int64), np.zeros(0, np.int64)),
+            PairForces(np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros((n_w, 3))))
+c = continuity_rates.inspect_asm(continuity_rates.signatures[0])
+f = pair_forces.inspect_asm(pair_forces.signatures[0])
+print(config.CPU_FEATURES.endswith("+prefer-no-gather"), "gather" in c + f, "sqrtpd" in c, "divpd" in f)
+"""
+
+
+@pytest.mark.skipif(not X86, reason="the prefer-no-gather tuning exists on x86-64 only")
+def test_pair_passes_are_vectorised_with_grouped_arguments(tmp_path):
+    """The continuity and force passes take their arrays in named tuples and still compile their
+    fluid loops to vector code (D17) without hardware gathers: packed square roots of the distances
+    in the continuity pass, packed divisions of the viscous term in the force pass."""
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES")}
+    env.update(NUMBA_CACHE_DIR=str(tmp_path), NUMBA_NUM_THREADS="1")
+    done = subprocess.run([sys.executable, "-c", _PAIR_ASM], capture_output=True, text=True, env=env, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["True", "False", "True", "True"]
+
+
 _LATE = """
 import warnings
 import numba
