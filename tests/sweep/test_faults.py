@@ -350,8 +350,9 @@ def test_checkpoint_restore_bitwise_through_npz(tmp_path):
     steady_restored.load(data)
     advance(sim, steady, 400)
     advance(restored, steady_restored, 400)
+    ours, theirs = sim.checkpoint(), restored.checkpoint()
     for name in ("x", "v", "rho", "m", "l0", "area0", "acc", "turgor_filtered", "x_ref", "limiter_counts"):
-        assert np.array_equal(getattr(sim, name), getattr(restored, name)), name
+        assert np.array_equal(ours[name], theirs[name]), name
     for name in ("t", "dt", "h", "step_count", "turgor", "volume", "mass_delivered", "rebuilds", "limiter"):
         assert getattr(sim, name) == getattr(restored, name), name
     assert steady.start == steady_restored.start
