@@ -153,7 +153,7 @@ def test_the_engine_runs_the_state_it_was_given(nominal):
     wall_radius = np.linalg.norm(s.x[s.n_fluid:], axis=1)
     # all at the radius, but for the compressed sphere's imperfection (0.05 rest bonds rms, §11.7)
     assert float(np.median(wall_radius)) == pytest.approx(t.layout_radius, rel=1e-3 if t.compressed else 1e-12)
-    assert s.background == t.ambient and (t.ambient > 0.0) == t.below_rest
+    assert s.numerics.background == t.ambient and (t.ambient > 0.0) == t.below_rest
     assert s.tau_eff == t.tau_eff and s.tau_moisture == t.tau_moisture
     assert t.contact_design == p.cell.turgor_fresh_pa  # the default design (D14 off)
     assert t.start == ("fresh" if nominal == 1.0 else "estimate")
