@@ -29,7 +29,7 @@ class Numerics:
     smoothing_eta: float  # η = h/Δ
     sound_speed: float  # c of the fluid (eq. F3), for the acoustic Δt limit
     wall_tension: float  # G·T0 of the wall's bond law (eq. W1)
-    wall_damping: float  # γ per bond at this resolution (D9)
+    wall_damping: float  # γ per bond at this resolution (D11)
     gamma_explicit: float  # γ of the explicit dashpot in the bond forces (eq. W3); 0 unless explicit
     implicit_dashpot: bool  # the dashpot is applied implicitly in the kicks (D11), with γ > 0
     bending: bool  # the wall has a bending rigidity (eqs. B1–B6)

@@ -10,7 +10,7 @@ tuples (the list, the law's numbers, its outputs). A new force law is
 * one state field in :class:`~.state.CellState` (``__slots__`` and the constructor): that array,
   listed in ``forces`` or ``wall_forces``, which :func:`~cellshrink.physics.integrate.total_acceleration`
   sums into the accelerations (the law's numbers, if the parameters give them once, a second field
-  set beside it; its parameters themselves are declared in :mod:`cellshrink.params`);
+  set beside it; its parameters themselves are declared in :mod:`cellshrink.sections`);
 * one call in :func:`evaluate`, before ``total_acceleration``;
 * one test file ``tests/physics/test_<law>.py``.
 

@@ -1,4 +1,4 @@
-"""Wall self-intersection check (the specification, model.md §11.5): pairs of wall triangles that cross.
+"""Wall self-intersection check (docs/verification.md, check 11.5): pairs of wall triangles that cross.
 
 A pair of triangles is tested only if the triangles share no vertex. Triangles sharing an edge or
 a vertex touch by construction (the shared vertex is a common point), so an exact test would

@@ -5,7 +5,7 @@ A pair (i, j), i != j, is a neighbour pair when both particles are fluid and
 are wall and ``d2 < cutoff_ww**2`` (``cutoff_ww`` = 0: never), with
 ``d2 = dx*dx + dy*dy + dz*dz``.  Bonded wall neighbours interact through the
 bond array; the wall-wall pairs of the list are for the self-contact of a
-folded wall (docs/model.md §11.5).  Lists are returned in CSR form
+folded wall (docs/verification.md, check 11.5).  Lists are returned in CSR form
 (``start``, ``nbr``): the neighbours of ``i`` are ``nbr[start[i]:start[i+1]]``,
 sorted ascending; the list is symmetric and has no length cap.
 

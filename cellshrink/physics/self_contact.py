@@ -1,4 +1,4 @@
-"""Wall self-contact (the specification, model.md §11.5): a soft, conservative, short-range repulsion
+"""Wall self-contact (docs/verification.md, check 11.5): a soft, conservative, short-range repulsion
 between wall particles that are not within two bonds of each other.
 
 Pair law (eq. SC1), with s = r/d_c and k a stiffness (N m⁻¹):

@@ -1,5 +1,5 @@
 """Triangle–triangle intersection predicate for the wall self-intersection check
-(the specification, model.md §11.5; the mesh search is in physics/intersection.py).
+(docs/verification.md, check 11.5; the mesh search is in physics/intersection.py).
 
 Predicate (non-degenerate case), for triangles P, Q with signed volumes
 [a, b, c, d] = ((b − a) × (c − a))·(d − a):

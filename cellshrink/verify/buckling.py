@@ -1,4 +1,4 @@
-"""Wall-only buckling benchmark (the specification, model.md §11.6): the bare wall (no fluid) deflated
+"""Wall-only buckling benchmark (docs/verification.md, check 11.6): the bare wall (no fluid) deflated
 under volume control; its critical pressure against the classical thin-shell value.
 
 Model: the engine's wall kernels, unchanged -- neo-Hookean bonds (eq. W1), the implicit bond dashpot

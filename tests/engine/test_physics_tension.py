@@ -1,4 +1,4 @@
-"""A fluid under tension holding a compressed, unbuckled wall (docs/model.md §11.3).
+"""A fluid under tension holding a compressed, unbuckled wall (docs/verification.md, check 11.3).
 
 Long runs, selected with ``pytest -m physics``. The wall is made thick and soft (G = 1.2 MPa,
 T0 = 3 µm, rest radius 49.7 µm) so that its buckling pressure 4√(κY)/R_r² = 20 kPa is more than

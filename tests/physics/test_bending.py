@@ -1,4 +1,4 @@
-"""Discrete-shell bending law (cellshrink.physics.bending, docs/model.md §11.4, eqs. B1–B6).
+"""Discrete-shell bending law (cellshrink.physics.bending, docs/verification.md, check 11.4, eqs. B1–B6).
 
 Checks: forces = −∇E by central differences; zero net force and torque; a rest-flat equilateral
 sheet rolled onto a cylinder stores κ/(2R²) per rest area in three lattice orientations (B6); a

@@ -1,4 +1,4 @@
-"""Wall-only buckling benchmark (cellshrink.verify.buckling, the specification, model.md §11.6).
+"""Wall-only buckling benchmark (cellshrink.verify.buckling, docs/verification.md, check 11.6).
 
 Fast checks (default run, ~5 s): the driver's nodal pressure forces equal −p ∂V/∂x by central
 differences on a wall deformed by a 300-step run, and equal each triangle's p A_t n̂_t shared 1/3 to

@@ -1,4 +1,4 @@
-"""Wall self-intersection check (cellshrink/physics/intersection.py, model.md §11.5)."""
+"""Wall self-intersection check (cellshrink/physics/intersection.py, docs/verification.md, check 11.5)."""
 
 from __future__ import annotations
 

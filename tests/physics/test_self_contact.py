@@ -1,4 +1,4 @@
-"""Wall self-contact (cellshrink/physics/self_contact.py, model.md §11.5): pair law, strength,
+"""Wall self-contact (cellshrink/physics/self_contact.py, docs/verification.md, check 11.5): pair law, strength,
 2-ring exclusion and the O(N_w²) reference loop."""
 
 from __future__ import annotations
