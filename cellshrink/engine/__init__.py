@@ -1,10 +1,11 @@
 """The cell engine: lay a dryness state out, step it to a steady state, measure it.
 
-Modules, in the order a run uses them: :mod:`.targets` (a state resolved once: its targets, start, options, time scales),
-:mod:`.layout` (particles at the start), :mod:`.state` (all arrays of a run, checkpoints,
-snapshots), :mod:`.rhs` (neighbour list, density rate, forces), :mod:`.timestep` (Δt),
-:mod:`.timescales` (transfer and window times), :mod:`.integrator` (kick–drift–kick, transfer,
-set-up), :mod:`.callbacks` (steady state, escape check, history, progress, dumps, checkpoints),
+Modules, in the order a run uses them: :mod:`.targets` (a state resolved once: its targets,
+start, options, time scales), :mod:`.timescales` (the transfer and window times it uses),
+:mod:`.layout` (particles at the start), :mod:`.numerics` (the options resolved into numbers),
+:mod:`.state` (all fields of a run, checkpoints, snapshots), :mod:`.rhs` (neighbour list, density
+rate, forces), :mod:`.timestep` (Δt), :mod:`.integrator` (kick–drift–kick, transfer, set-up),
+:mod:`.callbacks` (steady state, escape check, history, progress, dumps, checkpoints),
 :mod:`.measure` (metrics) and :mod:`.loop` (:func:`run_state`).
 """
 

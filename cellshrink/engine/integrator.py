@@ -73,14 +73,14 @@ def transfer(s: CellState, dt: float) -> None:
     p = s.params
     mass = fluid_mass(s.m, s.n_fluid)
     if s.numerics.turgor_mode:
-        alpha = min(dt / (p.drying.turgor_filter * s.tau_eff), 1.0)
+        alpha = min(dt / (p.drying.turgor_filter * s.targets.tau_eff), 1.0)
         f = s.turgor_filtered
         f[0] += alpha * (s.turgor - f[0])
         f[1] += alpha * (f[0] - f[1])
         rate = turgor_mass_rate(p.fluid.density_kg_m3, p.wall.permeability_m_pa_s, s.wall_area, f[1],
                                 s.targets.turgor, p.drying.transfer_acceleration)
     else:
-        rate = moisture_mass_rate(mass, s.targets.mass, s.tau_moisture)
+        rate = moisture_mass_rate(mass, s.targets.mass, s.targets.tau_moisture)
     dm = rate * dt
     scale_fluid_mass(s.m, s.rho, s.n_fluid, 1.0 + dm / mass)
     s.mass_delivered += dm

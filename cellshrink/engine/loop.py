@@ -98,7 +98,8 @@ def run_state(params: ModelParams, nominal: float, *, start: str | None = None, 
         cb.on_final(final)
     history = next(cb for cb in own if isinstance(cb, History)).arrays()
     return StateResult(nominal=nominal, converged=run.status == "converged", status=run.status, metrics=metrics,
-                       stats=stats, history=history, final=final, bonds=s.mesh.bonds + s.n_fluid, particles=s.particles())
+                       stats=stats, history=history, final=final, bonds=s.mesh.bonds + s.n_fluid,
+                       particles=s.particles())
 
 
 def run_stats(s: CellState, run: Run, wall_time: float, steps: int, pairs: int) -> dict:
@@ -121,7 +122,7 @@ def run_stats(s: CellState, run: Run, wall_time: float, steps: int, pairs: int) 
         "n_fluid": s.n_fluid,
         "n_wall": s.n_wall,
         "window_s": run.window,
-        "transfer_time_s": s.tau_eff,
+        "transfer_time_s": s.targets.tau_eff,
         "h_m": s.h,
         "start": s.targets.start,
         **{f"change_{k}": v for k, v in run.changes.items()},

@@ -67,8 +67,8 @@ def set_contact(s: CellState) -> None:
     r0 = c.r0_factor * spacing
     if c.r0_follows_wall:
         r0 = max(r0, CONTAINMENT_RATIO * longest_bond(s.x, s.n_fluid, s.mesh.bonds))
-    d_rep = theory.contact_repulsion_strength(s.targets.contact_design, area / s.n_wall, spacing, c.standoff, c.rc_factor,
-                                              c.attraction_ratio, r0)
+    d_rep = theory.contact_repulsion_strength(s.targets.contact_design, area / s.n_wall, spacing, c.standoff,
+                                              c.rc_factor, c.attraction_ratio, r0)
     s.contact = ContactLaw(r0, c.rc_factor * r0, d_rep, c.attraction_ratio * d_rep)
     s.neighbours.skin = p.numerics.neighbour_skin * spacing
 

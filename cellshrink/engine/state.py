@@ -76,7 +76,7 @@ class CellState:
     set at each rebuild), ``self_contact`` (the wall self-contact law,
     :class:`~cellshrink.physics.self_contact.SelfContactLaw`), ``numerics`` (the options resolved
     into numbers, :class:`~.numerics.Numerics`), the particle fields, the force fields (the outputs
-    of the laws) with their kernel groups ``pair_out`` and ``fluid_terms``, the time scales and the
+    of the laws) with their kernel groups ``pair_out`` and ``fluid_terms``, and the
     scalars measured per step.
     """
 
@@ -91,7 +91,7 @@ class CellState:
         "forces", "wall_forces", "fluid_terms", "pair_out", "hinge_work", "dashpot_work", "bending_energy",
         # time, step and the transfer law
         "t", "step_count", "dt", "last_dt", "limiter", "limiter_counts", "h", "rebuilds", "pair_evaluations",
-        "tau_eff", "tau_moisture", "mass_delivered", "mass_initial", "turgor_filtered",
+        "mass_delivered", "mass_initial", "turgor_filtered",
         # measured per step
         "turgor", "turgor_abs", "volume", "wall_area", "v_max", "a_max", "v_rms", "kinetic_energy", "finite",
     )
@@ -133,8 +133,6 @@ class CellState:
         self.limiter_counts = np.zeros(len(LIMITERS), dtype=np.int64)
         self.rebuilds = 0
         self.pair_evaluations = 0
-        self.tau_eff = targets.tau_eff
-        self.tau_moisture = targets.tau_moisture
         self.mass_delivered = 0.0
         self.mass_initial = fluid_mass(self.m, n_f)
         # two-stage low-pass filter of the turgor seen by the transfer law (docs/model.md D2)

@@ -126,8 +126,9 @@ def continuity_rates(x, v, m, rho, n_fluid, nl, fluid, drho):
     (a particle with too few neighbours) the standard form is used instead. Otherwise the
     standard form Σ_j m_j (v_i − v_j)·∇_i W_ij.
 
-    ``nl``: the :class:`~.neighbours.NeighbourList`; ``fluid``: the :class:`~.fluid.FluidLaw` (h, kernel
-    id, δ-SPH coefficient ``diffusion``, ``corrected``). Writes dρ_i/dt into ``drho``. Also stores the kernel gradient factor F_ij (0 beyond the support) and q_ij = r_ij/h of every
+    ``nl``: the :class:`~.neighbours.NeighbourList`; ``fluid``: the :class:`~.fluid.FluidLaw` (h,
+    kernel id, δ-SPH coefficient ``diffusion``, ``corrected``). Writes dρ_i/dt into ``drho``. Also
+    stores the kernel gradient factor F_ij (0 beyond the support) and q_ij = r_ij/h of every
     fluid–fluid list entry in ``nl.fpair`` and ``nl.qpair``, which :func:`pair_forces` reuses at the same
     positions: q gives the W_ij of the artificial pressure without a second square root (wall
     entries of the list are left as they are; the force pass does not read them).
@@ -155,8 +156,8 @@ def continuity_rates(x, v, m, rho, n_fluid, nl, fluid, drho):
 @njit(cache=True, parallel=True)
 def pressure_terms(rho, n_fluid, law, terms):
     """Of the :class:`~.fluid.PressureLaw` ``law`` (ρ0, K, ``background``, ``clamp``, ``floor``,
-    ``tensile_eps``), into the :class:`PressureTerms` ``terms``: per-particle P_i/ρ_i² with P_i the gauge pressure of eq. F3 plus the ambient ``background``
-    (eq. A1; 0 = gauge) and the clamp of the momentum equation (§4) at ``floor`` when ``clamp``; 1/ρ_i;
+    ``tensile_eps``), into the :class:`PressureTerms` ``terms``: per-particle P_i/ρ_i² with P_i the
+    gauge pressure of eq. F3 plus the ambient ``background`` (eq. A1; 0 = gauge) and the clamp of the momentum equation (§4) at ``floor`` when ``clamp``; 1/ρ_i;
     and the artificial-pressure factor R_i of eq. F8 (0 unless ``tensile_eps`` > 0 and the gauge
     pressure is negative: the water in tension, whether or not an ambient shifts the momentum
     equation's pressure above zero, docs/model.md D13; the engine passes ``tensile_eps`` = 0 with

@@ -154,7 +154,6 @@ def test_the_engine_runs_the_state_it_was_given(nominal):
     # all at the radius, but for the compressed sphere's imperfection (0.05 rest bonds rms, §11.7)
     assert float(np.median(wall_radius)) == pytest.approx(t.layout_radius, rel=1e-3 if t.compressed else 1e-12)
     assert s.numerics.background == t.ambient and (t.ambient > 0.0) == t.below_rest
-    assert s.tau_eff == t.tau_eff and s.tau_moisture == t.tau_moisture
     assert t.contact_design == p.cell.turgor_fresh_pa  # the default design (D14 off)
     assert t.start == ("fresh" if nominal == 1.0 else "estimate")
     assert t.compressed == (nominal == 0.1) and t.regime == ("compressed (buckles)" if nominal == 0.1 else "wall in tension")
