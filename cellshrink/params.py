@@ -135,6 +135,9 @@ class Derived:
                                    p.wall.permeability_m_pa_s)
         kappa = (0.0 if not p.wall.bending else p.wall.bending_rigidity_j
                  or theory.shell_bending_rigidity(c.wall_shear_modulus_pa, c.wall_thickness_m))
+        if kappa > 0.0 and p.wall.bending_floor > 0.0:  # ℓ = R_r γ^(-1/4) at least bending_floor rest bonds
+            young = 4.0 * c.wall_shear_modulus_pa * c.wall_thickness_m
+            kappa = max(kappa, young * (p.wall.bending_floor * bmean * rest) ** 4 / rest**2)
         p_c = theory.classical_buckling_pressure(kappa, 4.0 * c.wall_shear_modulus_pa * c.wall_thickness_m, rest)
         return cls(
             radius=radius, stretch_fresh=lam, rest_radius=rest, n_wall=n_wall,

@@ -67,6 +67,10 @@ class WallSpec:
     bending: bool = param(True, "discrete-shell bending of the wall (§5, eqs. B1–B6)")
     bending_rigidity_j: float = param(0.0, "bending rigidity κ if > 0; else κ = G T0³/3 (§5, eq. B2)", unit="J",
                                       ge=0.0)
+    bending_floor: float = param(0.0, "smallest intrinsic length ℓ = R_r γ^(−1/4) of the wall, × mean rest bond: "
+                                 "where κ leaves ℓ shorter it is raised to 4 G T0 (f·b)⁴/R_r², so that the mesh "
+                                 "resolves the rim of a dimple (0: off; 1 lets the level-4 apple wall form one "
+                                 "dimple, docs/verification.md, Mirror buckling)", ge=0.0, le=4.0)
     self_contact: bool = param(True, "wall self-contact: non-bonded wall particles repel, so a folded wall "
                                "cannot pass through itself (§11.5, eqs. SC1, SC2)")
     self_contact_exclusion: int = param(1, "wall particles more than this many bonds apart feel self-contact "
@@ -77,7 +81,12 @@ class WallSpec:
                                     "this × d_c apart (eq. SC2)", ge=0.3, le=0.8)
     imperfection: float = param(0.05, "rms random radial displacement of each wall particle, × mean rest bond, "
                                 "drawn from numerics.seed, of a state laid out as a compressed sphere, so that "
-                                "it buckles from a known imperfection (§11.7)", ge=0.0, le=0.5)
+                                "it buckles from a known imperfection (§11.7; drying.below_rest = quench)",
+                                ge=0.0, le=0.5)
+    bump_depth: float = param(1.0, "depth of the smooth inward bump in the stress-free shape of a wall that "
+                              "descends below its rest size, × T0 (the physical imperfection of §12.1; 0: none)",
+                              ge=0.0, le=100.0)
+    bump_width: float = param(1.5, "1/e half-width of that bump, × mean rest bond", gt=0.0, le=20.0)
     contraction: str = param("none", "shrinkage of the wall's rest size as the cell dries: linear scales rest "
                              "lengths by 1 − c(1 − X_n) (§5)", choices=("none", "linear"))
     contraction_coefficient: float = param(0.0, "c of the linear wall contraction (§5)", ge=0.0, lt=1.0)
@@ -176,6 +185,23 @@ class DryingSpec:
                                  "D2)", gt=0.0, le=1.0)
     moisture_time_s: float = param(0.0, "relaxation time τ_m of the moisture mode if > 0; else τ_fresh/a "
                                    "(eq. T2)", unit="s", ge=0.0)
+    below_rest: str = param("quench", "how a state below the wall's rest size is reached when it would start "
+                            "from its estimate (§12.1): quench (laid out as a sphere already smaller than the rest "
+                            "size, with the random imperfection wall.imperfection: a fast quench), descent (the "
+                            "slow route: the wall alone lowered under volume control from its rest shape to the "
+                            "volume of the state's water, then filled with the fluid; not yet the default, see "
+                            "docs/verification.md)", choices=("quench", "descent"))
+    descent_rate: float = param(2e-3, "volume the descent removes per breathing period T_b = 2π/ω_b of the wall, "
+                                "× its rest volume (§12.1)", gt=0.0, le=0.1)
+    descent_onset_rate: float = param(2.5e-4, "the same, from the moment the wall's pressure exceeds "
+                                      "drying.descent_onset_from × p_c until it snaps into its first dimple (§12.1)",
+                                      gt=0.0, le=0.1)
+    descent_onset_from: float = param(0.4, "where the onset rate starts, × the classical buckling pressure p_c",
+                                      gt=0.0, le=10.0)
+    descent_hold: float = param(20.0, "breathing periods the descended wall is held at its final volume before "
+                                "the fluid is laid out (§12.1)", ge=0.0)
+    descent_damping: float = param(0.1, "damping ratio ζ of the descent's mass-proportional damping 2ζω_b, on "
+                                   "top of the bond dashpot (§12.1)", ge=0.0, le=10.0)
 
 
 @dataclass(frozen=True)

@@ -156,3 +156,25 @@ def sound_speed(modulus: float, rho0: float) -> float:
 def density_at_pressure(rho0: float, modulus: float, pressure: float) -> float:
     """Density at which the equation of state gives ``pressure``: ρ = ρ0 (1 + P/K) (inverse of eq. F3)."""
     return rho0 * (1.0 + pressure / modulus)
+
+
+def mirror_buckling_volume(depth_ratio: float) -> float:
+    """ΔV/V_r = (3/2) δ² − (1/2) δ³ of a sphere whose cap of height d = δ R_r is reflected through
+    its base plane (the isometric dimple of §12): twice the cap's volume π d²(3R_r − d)/3."""
+    return 1.5 * depth_ratio**2 - 0.5 * depth_ratio**3
+
+
+def mirror_buckling_depth(volume_loss: float) -> float:
+    """The cap height d/R_r of the isometric dimple that removes ``volume_loss`` = ΔV/V_r (§12):
+    the root in [0, 2] of (3/2) δ² − (1/2) δ³ = ΔV/V_r (monotone there); NaN outside [0, 1] (a
+    wall above its rest volume has no dimple; the cap cannot remove more than the sphere)."""
+    if not 0.0 <= volume_loss <= 1.0:
+        return math.nan
+    lo, hi = 0.0, 2.0
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if mirror_buckling_volume(mid) < volume_loss:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)

@@ -330,3 +330,40 @@ def test_render_real_smoke_run(tmp_path):
         assert _rgb(png).shape[:2] == (810, 1650) and _rgb(png).std() > 0.05
     render_montage(states, tmp_path / "m.png")
     assert _rgb(tmp_path / "m.png").std() > 0.05
+
+
+def dimpled_frame(d=0.3, axis=(0.6, 0.0, 0.8)):
+    """The synthetic cell with its wall's cap of height d·R about ``axis`` reflected through its base
+    plane (a mirror-buckled wall) and the fluid particles outside the dimpled wall dropped."""
+    frame = synthetic_frame(subdivisions=4)
+    nf = int(np.count_nonzero(frame.point_data["type"] == 0))
+    a = np.asarray(axis) / np.linalg.norm(axis)
+    p = frame.points.copy()
+    z = p @ a
+    cap = z > (1.0 - d) * RADIUS
+    cap[:nf] = False
+    p[cap] += (2.0 * ((1.0 - d) * RADIUS - z[cap]))[:, None] * a
+    keep = np.concatenate([z[:nf] < (1.0 - 2.0 * d) * RADIUS - SPACING, np.ones(len(p) - nf, bool)])
+    index = np.cumsum(keep) - 1
+    data = {k: v[keep] for k, v in frame.point_data.items()}
+    return ParticleFrame(p[keep], data, index[frame.triangles], frame.time), a
+
+
+def test_dimple_section_runs_through_the_dimple_axis(tmp_path):
+    frame, a = dimpled_frame()
+    write_vtu(tmp_path / "final.vtu", frame)
+    st = read_state(tmp_path / "final.vtu")
+    sec = make_section(st, "dimple")
+    assert np.allclose(sec.w, a, atol=0.01) and abs(sec.normal @ a) < 0.01  # the axis lies in the plane, up
+    assert np.allclose(sec.origin, 0.0, atol=1e-3 * RADIUS)  # through the outer sphere's centre
+    # the cut's lowest point along the axis is the inverted apex, 2d = 0.6 R below the sphere's pole
+    heights = np.concatenate([lp[:, 1] for lp in sec.loops])
+    assert heights.max() == pytest.approx((1.0 - 0.3) * RADIUS, rel=0.02)  # the rim
+    assert sec.loops and sec.closed
+    fig = make_state_figure(st, axis="dimple")
+    ax3 = fig.axes[0]
+    assert ax3.elev == pytest.approx(math.degrees(math.asin(a[2])), abs=1.0)
+    assert ax3.azim == pytest.approx(math.degrees(math.atan2(a[1], a[0])), abs=1.0)
+    # a sphere has no dimple: the plane z, said so
+    write_vtu(tmp_path / "sphere.vtu", synthetic_frame())
+    assert make_section(read_state(tmp_path / "sphere.vtu"), "dimple").description.startswith("no dimple")

@@ -80,3 +80,15 @@ def test_contact_tension_capacity_against_the_smeared_wall_integral():
     assert theory.contact_tension_capacity(200e3, 0.7, 1.5, 0.1) == pytest.approx(200e3 * tension / design, rel=1e-4)
     assert theory.contact_tension_capacity(200e3, 0.7, 1.5, 0.1) == pytest.approx(8.55e3, rel=0.01)
     assert theory.contact_tension_capacity(200e3, 0.7, 1.5, 0.0) == 0.0
+
+
+def test_mirror_buckling_law_against_the_cap_volume():
+    """ΔV/V_r of a reflected cap: twice π d²(3R − d)/3 over 4πR³/3, and the spec's figures (§12)."""
+    for d in (0.05, 0.3, 0.55, 0.9):
+        cap = math.pi * d**2 * (3.0 - d) / 3.0
+        assert theory.mirror_buckling_volume(d) == pytest.approx(2.0 * cap / (4.0 * math.pi / 3.0), rel=1e-12)
+        assert theory.mirror_buckling_depth(theory.mirror_buckling_volume(d)) == pytest.approx(d, rel=1e-9)
+    assert theory.mirror_buckling_depth(0.375) == pytest.approx(0.55, abs=0.01)  # apple at X/X0 = 0.1
+    assert theory.mirror_buckling_depth(0.59) == pytest.approx(0.72, abs=0.01)  # carrot
+    assert theory.mirror_buckling_depth(0.0) == pytest.approx(0.0, abs=1e-15)
+    assert math.isnan(theory.mirror_buckling_depth(-0.01)) and math.isnan(theory.mirror_buckling_depth(1.2))

@@ -12,7 +12,7 @@ from ..io.run_folder import FINAL_VTP, FINAL_VTU, HISTORY_CSV, RunFolder, RunFol
 from .common import QuietOpt, VerboseOpt, app, error, parse_states, say, verbosity, warn
 
 FIGURE_4 = (1.0, 0.5, 0.2, 0.1)  # the states of the seed study's Figure 4: render's default montage
-AXES = ("x", "y", "z", "thin")
+AXES = ("x", "y", "z", "thin", "dimple")
 
 
 @app.command()
@@ -151,8 +151,9 @@ def render(
                                        help="Montage file, .png or .pdf; the state pictures go beside it as "
                                             "STEM_NN_xX.XX.png \\[default: DIR/montage.png, and each state's "
                                             "DIR/states/NN_xX.XX/final.png]."),
-    axis: str = typer.Option("z", "--axis", help="Normal of the section plane: x, y, z, or thin (the wall's "
-                             "smallest principal axis)."),
+    axis: str = typer.Option("z", "--axis", help="Normal of the section plane: x, y, z, thin (the wall's "
+                             "smallest principal axis), or dimple (a plane through the largest dimple's "
+                             "axis; the 3-D view looks along it)."),
     columns: int = typer.Option(4, "--columns", help="States per row of the montage."),
     ovito: bool = typer.Option(False, "--ovito", help="Render each state's final.vtp with OVITO instead "
                                "(STATE/final_ovito.png; needs OVITO and a Vulkan driver; no montage)."),

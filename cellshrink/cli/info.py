@@ -98,6 +98,13 @@ def _print_plan(config: Path, run_config, plan) -> None:
     from ..sweep.cases import expand_states
 
     states = [case.state for case in expand_states(run_config)]
+    slow = [s.nominal for s in states if s.start == "descent"]
+    if slow:
+        echo("  below rest        drying.below_rest = descent (the slow route, docs/model.md §13): X/X0 = "
+             + ", ".join(f"{x:g}" for x in slow) + " each lower the wall alone from its rest shape, then fill it")
+    elif any(s.compressed for s in states) and p.drying.below_rest == "quench":
+        echo("  below rest        drying.below_rest = quench: the states below the wall's rest size are laid out as "
+             "compressed spheres (the slow route: drying.below_rest = descent)")
     if p.numerics.density_correction == "shepard_above_rest":
         off = [s.nominal for s in states if not s.shepard]
         on = [s.nominal for s in states if s.shepard]

@@ -14,6 +14,7 @@ from ..physics.integrate import advance_density, drift, kick
 from ..physics.transfer import fluid_mass, moisture_mass_rate, scale_fluid_mass, turgor_mass_rate
 from ..physics.wall import implicit_dashpot
 from . import rhs
+from .descent import lay_out_descended
 from .layout import lay_out, lay_out_from
 from .state import CellState
 from .targets import ResolvedState, resolve_state
@@ -30,17 +31,22 @@ def new_state(params: ModelParams, nominal: float, start: str | None = None, pre
     here from ``nominal`` and ``start`` when not given). With ``start = "previous"`` (the drying
     path, §11.7) the particles are those of ``previous`` (the steady particles of the state before,
     :meth:`CellState.particles`, as many as that state had); the transfer law then takes the fluid
-    to this state's target, as drying would.
+    to this state's target, as drying would. A ``descent`` state (§12.1) lowers its wall and lays the
+    fluid out inside it (:func:`~.descent.lay_out_descended`), or, given ``previous`` (a checkpoint
+    of it), starts from those particles without descending again.
     """
     params.validate()
     targets = resolved if resolved is not None else resolve_state(params, nominal, start)
     if targets.nominal != nominal or (start is not None and targets.start != start):
         raise ValueError(f"state {nominal:g}: the resolved state is that of {targets.nominal:g}, start {targets.start}")
-    if targets.start == "previous":
+    if targets.start == "previous" or (targets.start == "descent" and previous is not None):
         if previous is None:
             raise ValueError(f"state {nominal:g}: drying.start = previous needs the particles of the state before it")
-        s = CellState(params, targets, lay_out_from(params, targets.contraction, previous))
+        s = CellState(params, targets, lay_out_from(params, targets.contraction, previous,
+                                                             bumped=targets.start == "descent"))
         s.load_particles(previous)
+    elif targets.start == "descent":
+        s = CellState(params, targets, lay_out_descended(params, targets))
     else:
         s = CellState(params, targets, lay_out(params, targets.contraction, targets.layout_radius,
                                                targets.layout_pressure))
@@ -57,7 +63,7 @@ def restore_state(params: ModelParams, data: dict, resolved: ResolvedState | Non
     start = str(data["start"])
     # a drying-path state takes its layout (the particle count) from the checkpoint's own particles;
     # every array is then overwritten
-    previous = {name: data[name] for name in CellState.PARTICLES} if start == "previous" else None
+    previous = {name: data[name] for name in CellState.PARTICLES} if start in ("previous", "descent") else None
     if resolved is not None and resolved.start != start:
         resolved = None  # a checkpoint of another start rule: its own start holds
     s = new_state(params, float(data["nominal"]), start=start, previous=previous, resolved=resolved)

@@ -8,14 +8,19 @@ in space are close in memory and a contiguous range of wall particles is a compa
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from .. import theory
 from ..geometry import (bond_incidence, bond_rest_areas, fluid_shell_count, fluid_shell_lattice, hinge_incidence,
-                        icosphere_along_curve, mesh_edges, mesh_hinges, spatial_order)
+                        bump_factors, icosahedron_face_centre, icosphere, icosphere_along_curve,
+                        icosphere_bond_length_stats, mesh_edges, mesh_hinges, spatial_order)
+from ..metrics.dimples import outer_sphere
 from ..params import NEAR_REST, ModelParams
 from ..physics.bending import hinge_rest_state
+from ..physics.containment import points_inside_mesh
+from ..physics.integrate import nearest_wall_distance
 from ..physics.self_contact import self_contact_strength, wall_exclusion_csr
 
 
@@ -55,12 +60,27 @@ class Layout:
     spacing: float  # fluid spacing Δ of this layout
 
 
-def wall_mesh(params: ModelParams, contraction: float) -> tuple[WallMesh, np.ndarray]:
+def rest_vertices(params: ModelParams, unit: np.ndarray, rest_radius: float, bumped: bool) -> np.ndarray:
+    """The stress-free wall: the icosphere ``unit`` at ``rest_radius``; ``bumped``: with the physical
+    imperfection of a wall that descends below its rest size (§12.1), a smooth inward bump
+    ``wall.bump_depth`` × T0 deep and ``wall.bump_width`` × mean rest bond wide (1/e), centred on a
+    face centre of the icosahedron (the point farthest from the five-fold vertices)."""
+    w = params.wall
+    if not bumped or w.bump_depth <= 0.0:
+        return unit * rest_radius
+    mean_bond = icosphere_bond_length_stats(params.resolution.wall_subdivisions)[2]  # of the unit sphere
+    f = bump_factors(unit, icosahedron_face_centre(), w.bump_depth * params.cell.wall_thickness_m / rest_radius,
+                     w.bump_width * mean_bond)
+    return unit * (rest_radius * f)[:, None]
+
+
+def wall_mesh(params: ModelParams, contraction: float, bumped: bool = False) -> tuple[WallMesh, np.ndarray]:
     """The wall mesh and its unit-sphere vertices. Rest geometry: the laid-out sphere shrunk by
-    λ_fresh, then by the contraction s(X) (§3, §5)."""
+    λ_fresh, then by the contraction s(X) (§3, §5); ``bumped``: with the imperfection of
+    :func:`rest_vertices`."""
     unit, tris, icosphere_index = icosphere_along_curve(params.resolution.wall_subdivisions)
     edges = mesh_edges(tris)
-    verts_rest = unit * (params.derived.rest_radius * contraction)
+    verts_rest = rest_vertices(params, unit, params.derived.rest_radius * contraction, bumped)
     l0 = np.linalg.norm(verts_rest[edges[:, 1]] - verts_rest[edges[:, 0]], axis=1)
     area0 = bond_rest_areas(verts_rest, tris, edges)
     inc_start, inc_bond, inc_other = bond_incidence(unit.shape[0], edges)
@@ -71,6 +91,13 @@ def wall_mesh(params: ModelParams, contraction: float) -> tuple[WallMesh, np.nda
                     *wall_exclusion_csr(unit.shape[0], edges, params.wall.self_contact_exclusion),
                     self_contact_law(params, l0, area0, unit.shape[0]), icosphere_index)
     return mesh, unit
+
+
+@lru_cache(maxsize=8)
+def unit_icosphere_volume(level: int) -> float:
+    """Volume enclosed by the unit icosphere of ``level`` (the inscribed mesh: below 4π/3)."""
+    v, t = icosphere(level)
+    return float(np.einsum("ij,ij->i", v[t[:, 0]], np.cross(v[t[:, 1]], v[t[:, 2]])).sum()) / 6.0
 
 
 def self_contact_law(params: ModelParams, l0: np.ndarray, area0: np.ndarray, n_wall: int) -> tuple[float, float]:
@@ -169,11 +196,12 @@ def fluid_particle_count(params: ModelParams, pressure: float | None = None, coa
                              params.derived.spacing * coarsening)
 
 
-def lay_out_from(params: ModelParams, contraction: float, particles: dict) -> Layout:
+def lay_out_from(params: ModelParams, contraction: float, particles: dict, bumped: bool = False) -> Layout:
     """The wall mesh of this state's rest geometry with the particles (x, m, rho: fluid first, then
     the wall) of another state: the drying path (§11.7). The fluid count is that state's, whichever
-    layout it started from (the fresh one, or its own spherical estimate); Δ follows its fluid volume."""
-    mesh, _ = wall_mesh(params, contraction)
+    layout it started from (the fresh one, or its own spherical estimate); Δ follows its fluid volume.
+    ``bumped``: the rest geometry of a descended wall (:func:`rest_vertices`; its checkpoint)."""
+    mesh, _ = wall_mesh(params, contraction, bumped)
     n_w = mesh.inc_start.shape[0] - 1
     x = np.array(particles["x"], dtype=np.float64)
     m = np.array(particles["m"], dtype=np.float64)
@@ -184,8 +212,13 @@ def lay_out_from(params: ModelParams, contraction: float, particles: dict) -> La
             or np.count_nonzero(rho[n_f:]) or not np.all(rho[:n_f] > 0.0):
         raise ValueError(f"previous state: {x.shape[0]} particles do not end in the {n_w} wall particles of "
                          "this resolution")
-    spacing = float(np.sum(m[:n_f] / rho[:n_f]) / n_f) ** (1.0 / 3.0)
-    return Layout(mesh, x, m, rho, n_f, n_w, spacing)
+    return Layout(mesh, x, m, rho, n_f, n_w, particle_spacing(m, rho, n_f))
+
+
+def particle_spacing(m: np.ndarray, rho: np.ndarray, n_fluid: int) -> float:
+    """Δ = (mean fluid particle volume m/ρ)^(1/3): the spacing of a layout taken from its particles
+    (the same number whether the state was laid out here or resumed from a checkpoint)."""
+    return float(np.sum(m[:n_fluid] / rho[:n_fluid]) / n_fluid) ** (1.0 / 3.0)
 
 
 def lay_out(params: ModelParams, contraction: float, radius: float, start_pressure: float) -> Layout:
@@ -215,3 +248,53 @@ def lay_out(params: ModelParams, contraction: float, radius: float, start_pressu
     rho = np.zeros(n_f + n_w)
     rho[:n_f] = rho_start
     return Layout(mesh, x, m, rho, n_f, n_w, spacing)
+
+
+def fluid_inside_wall(params: ModelParams, wall_x: np.ndarray, triangles: np.ndarray, spacing: float) -> np.ndarray:
+    """The fluid lattice at ``spacing`` Δ inside the wall ``wall_x`` of any shape (a buckled wall):
+    the shells of the sphere through the outer wall (:func:`cellshrink.metrics.dimples.outer_sphere`),
+    the outermost ``layout_gap``·Δ inside it as in a spherical layout (§3), kept where they are inside
+    the wall mesh and at least ``layout_gap``·Δ from every wall particle (§12.1)."""
+    centre, radius, _ = outer_sphere(wall_x)
+    gap = params.resolution.layout_gap * spacing
+    lattice = fluid_shell_lattice(radius - gap, spacing, seed=params.numerics.seed) + centre
+    inside = points_inside_mesh(lattice, np.ascontiguousarray(wall_x), triangles)
+    pts = lattice[inside]
+    both = np.concatenate([pts, wall_x])
+    dist = np.empty(pts.shape[0])
+    nearest_wall_distance(both, pts.shape[0], dist)
+    return pts[dist >= gap]
+
+
+def lay_out_in_wall(params: ModelParams, mesh: WallMesh, wall_x: np.ndarray, target_mass: float,
+                    spacing: float, start_pressure: float = 0.0) -> Layout:
+    """A layout in the given wall (a wall descended by the slow route, §12.1): the fluid lattice inside
+    it (:func:`fluid_inside_wall`) at the spacing Δ, found by secant steps from ``spacing``, at which
+    N particles of mass ρ(P_start)Δ³ come closest to ``target_mass`` (a lattice that does not follow
+    the wall leaves a gap of about half a spacing along it, so Δ is below the estimate's); the
+    transfer law takes up the rest of the mass."""
+    f = params.fluid
+    rho = theory.density_at_pressure(f.density_kg_m3, f.modulus_pa, start_pressure)
+    tried: list[tuple[float, float, np.ndarray]] = []  # (Δ, mass − target, lattice)
+
+    def fill(trial: float) -> None:
+        fluid = fluid_inside_wall(params, wall_x, mesh.triangles, trial)
+        tried.append((trial, fluid.shape[0] * rho * trial**3 - target_mass, fluid))
+
+    fill(spacing)
+    fill(0.85 * spacing)
+    for _ in range(3):  # secant steps on the mass, a smooth function of Δ but for the count's steps
+        (d1, e1, _), (d2, e2, _) = tried[-2], tried[-1]
+        if e1 == e2 or min(abs(e1), abs(e2)) < 1e-3 * target_mass:
+            break
+        fill(min(max(d2 - e2 * (d2 - d1) / (e2 - e1), 0.6 * spacing), 1.1 * spacing))
+    best = min((t for t in tried if t[2].shape[0]), key=lambda t: abs(t[1]), default=None)
+    if best is None:
+        raise ValueError("no fluid particle fits inside the descended wall")
+    spacing, _, fluid = best
+    fluid = fluid[spatial_order(fluid, 2.0 * params.resolution.smoothing_eta * spacing)]
+    n_f, n_w = fluid.shape[0], wall_x.shape[0]
+    x = np.concatenate([fluid, wall_x])
+    m = np.concatenate([np.full(n_f, rho * spacing**3), np.full(n_w, params.derived.wall_mass_total / n_w)])
+    rho_all = np.concatenate([np.full(n_f, rho), np.zeros(n_w)])
+    return Layout(mesh, x, m, rho_all, n_f, n_w, particle_spacing(m, rho_all, n_f))

@@ -8,9 +8,11 @@ import numpy as np
 
 from .. import theory
 from ..metrics import measure_shape, measure_to_dict
+from ..metrics.dimples import measure_dimples
 from ..physics.integrate import nearest_fluid_distance, nearest_wall_distance
 from ..physics.transfer import fluid_mass
 from ..physics.wall import bond_stretch_stats
+from .layout import unit_icosphere_volume
 from .state import CellState
 
 # fluid particles at least this many smoothing lengths from the wall count as interior (§7)
@@ -57,12 +59,27 @@ def fluid_pairing(s: CellState) -> tuple[float, float]:
     return float(dist.min()), float(np.mean(dist < PAIRED_BELOW))
 
 
+def buckled_wall(s: CellState, volume: float) -> dict[str, float | int]:
+    """The buckled-wall measures of §12.4 (:mod:`cellshrink.metrics.dimples`) and the dimple's cap
+    height against the isometric law at this state's ΔV/V_r = 1 − V/V_r, V_r the volume of the wall
+    mesh at its rest size (NaN above rest or without a dimple)."""
+    b = measure_dimples(s.x[s.n_fluid:], s.mesh.triangles)
+    rest = s.params.derived.rest_radius * s.targets.contraction
+    v_rest = unit_icosphere_volume(s.params.resolution.wall_subdivisions) * rest**3
+    law = theory.mirror_buckling_depth(1.0 - volume / v_rest)
+    return dict(inversion_depth_m=b.inversion_depth, inverted_share=b.inverted_share, dimples=b.dimples,
+                rim_folds=b.rim_folds, rim_radius_m=b.rim_radius, outer_radius_m=b.radius,
+                volume_loss=1.0 - volume / v_rest,
+                dimple_depth_over_law=b.cap_height / (law * rest) if b.dimples and law > 0.0 else math.nan)
+
+
 def measure(s: CellState) -> dict[str, float]:
     """Shape metrics of the wall mesh plus fluid and pressure measures of the current state."""
     p = s.params
     nf = s.n_fluid
     shape = measure_shape(s.x[nf:], s.mesh.triangles)
     out = measure_to_dict(shape)
+    out.update(buckled_wall(s, shape.volume))
     pressure = s.pressures()
     pin = interior_pressures(s)
     mean_in = float(pin.mean()) if pin.size else math.nan

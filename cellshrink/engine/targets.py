@@ -17,8 +17,9 @@ from .layout import below_rest, compressed, contact_design_pressure, fluid_coars
 from .timescales import moisture_time, transfer_time, window_length
 
 # fresh: the fresh layout; estimate: the state's own spherical estimate; previous: the steady
-# particles of the state before it in the sweep (the drying path, §11.7)
-START_MODES = ("fresh", "estimate", "previous")
+# particles of the state before it in the sweep (the drying path, §11.7); descent: the wall lowered
+# from its rest shape to the state's volume, then filled (the slow route below rest, §12.1)
+START_MODES = ("fresh", "estimate", "previous", "descent")
 
 COMPRESSED = "compressed (buckles)"  # the regime of a state whose wall is below its rest size
 
@@ -48,7 +49,7 @@ class ResolvedState:
 
     nominal: float  # X_n
     mode: str  # drying.mode: "moisture" or "turgor"
-    start: str  # where its particles come from: "fresh", "estimate" or "previous" (START_MODES)
+    start: str  # where its particles come from: "fresh", "estimate", "previous" or "descent" (START_MODES)
     turgor: float  # P_n (turgor mode; P_T0 for the fresh state); NaN for a dried state in moisture mode
     mass: float  # moisture-mode target fluid mass (NaN in turgor mode)
     contraction: float  # the rest-length factor s(X) of the wall (§5)
@@ -61,8 +62,8 @@ class ResolvedState:
     pressure_estimate: float  # the wall law's turgor at the estimate (§7, §11.2)
     fluid_coarsening: float  # the fluid lattice at the estimate, over the fresh one shrunk with the cell (§11.8)
     spacing: float  # the fluid spacing Δ of a layout at the estimate
-    layout_radius: float  # the wall's radius when laid out: D0/2 (fresh), the estimate; NaN (previous)
-    layout_pressure: float  # the fluid pressure it is laid out at (§3); NaN (previous)
+    layout_radius: float  # the wall's radius when laid out: D0/2 (fresh), the estimate; NaN (previous, descent)
+    layout_pressure: float  # the fluid pressure it is laid out at (§3); NaN (previous); 0 (descent)
     ambient: float  # p_a in the fluid and outside the wall (eq. A1, D13); 0 above rest
     contact_design: float  # the pressure the contact's D_rep is designed for (eq. C3, D14)
     shepard: bool  # the Shepard re-normalisation (eq. F6) runs in this state
@@ -186,6 +187,8 @@ def _layout_pressure(p: ModelParams, start: str, mode: str, turgor: float, estim
         return p.cell.turgor_fresh_pa
     if start == "previous":
         return math.nan
+    if start == "descent":
+        return 0.0
     return turgor if mode == "turgor" else max(estimate, 0.0)
 
 
@@ -201,9 +204,12 @@ def _start_rule(p: ModelParams, nominal: float, stretch: float) -> str:
     """Where a state starts (§3, §7, §11.7), given the stretch of its spherical estimate: the fresh
     state from the fresh layout, a dried one as ``drying.start`` says (``estimate``: its spherical
     equilibrium estimate; ``previous``: the state before it; ``path_below_rest``: ``previous`` where
-    the estimate is a compressed sphere, else ``estimate``)."""
+    the estimate is a compressed sphere, else ``estimate``); a compressed state that would start
+    from its estimate descends instead (``descent``, §12.1) unless ``drying.below_rest = quench``."""
     if nominal == 1.0:
         return "fresh"
     if p.drying.start == "path_below_rest":
         return "previous" if compressed(stretch) else "estimate"
+    if p.drying.start == "estimate" and compressed(stretch) and p.drying.below_rest == "descent":
+        return "descent"
     return p.drying.start

@@ -17,6 +17,8 @@ from .lattice import spatial_order
 
 __all__ = [
     "icosphere",
+    "icosahedron_face_centre",
+    "bump_factors",
     "renumber_vertices",
     "icosphere_along_curve",
     "mesh_edges",
@@ -110,6 +112,24 @@ def icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
         )
     v = v / np.linalg.norm(v, axis=1, keepdims=True)
     return np.ascontiguousarray(v, dtype=np.float64), np.ascontiguousarray(f, dtype=np.int64)
+
+
+def icosahedron_face_centre(face: int = 0) -> np.ndarray:
+    """Unit direction through the centre of one face of the icosphere's icosahedron: the point of
+    the icosphere farthest from its twelve five-fold vertices (37.4° from each of the nearest three)."""
+    v, f = _icosahedron()
+    c = v[f[face]].sum(axis=0)
+    return c / np.linalg.norm(c)
+
+
+def bump_factors(unit, axis, depth: float, width: float) -> np.ndarray:
+    """Radial factors 1 − depth·exp(−(θ/width)²) of the unit-sphere points ``unit`` (V,3), θ their
+    angle from the unit vector ``axis`` (radians; ``width`` too): a smooth inward bump of relative
+    ``depth`` (a dimple-shaped imperfection, docs/model.md §12)."""
+    u = np.asarray(unit, dtype=np.float64)
+    a = np.asarray(axis, dtype=np.float64)
+    theta = np.arccos(np.clip(u @ (a / np.linalg.norm(a)), -1.0, 1.0))
+    return 1.0 - depth * np.exp(-((theta / width) ** 2))
 
 
 def renumber_vertices(vertices, triangles, order) -> tuple[np.ndarray, np.ndarray]:

@@ -132,6 +132,33 @@ COLUMNS: tuple[Column, ...] = (
     Column('section_holes', 'metrics', 'int', 'count',
            'loops around holes, the largest over the three',
            look=('section holes', 'holes (count)', 1.0, None)),
+    Column('dimples', 'metrics', 'int', 'count',
+           'dimples of the wall: basins of the depth inside the outer sphere (the least-squares sphere '
+           'through the wall points not inside it by more than their own spread) at least 0.05 R deep '
+           '(model.md §12; `cellshrink.metrics.dimples`); 1 for a slowly dried cell',
+           look=('dimples', 'dimples (count)', 1.0, None)),
+    Column('inversion_depth_m', 'metrics', 'float', 'm',
+           "depth of the deepest dimple: from the outer sphere's surface along the dimple's axis to its "
+           'deepest point (2d for a cap of height d reflected through its base plane)',
+           look=('inversion depth', 'length (µm)', 1e6, None)),
+    Column('inverted_share', 'metrics', 'float', '–',
+           "share of the wall's area in the dimples (d/(2R) for the reflected cap)",
+           look=('inverted area share', 'share (–)', 1.0, None)),
+    Column('dimple_depth_over_law', 'metrics', 'float', '–',
+           'half the inversion depth over the cap height d of the isometric law ΔV/V_r = (3/2)(d/R_r)² − '
+           '(1/2)(d/R_r)³ at this state\'s `volume_loss` (NaN above rest or without a dimple)',
+           look=('dimple depth / isometric law', 'ratio (–)', 1.0, None)),
+    Column('volume_loss', 'metrics', 'float', '–',
+           "ΔV/V_r = 1 − V/V_r, V_r the volume of the wall mesh at the wall's rest size (negative above "
+           'rest)'),
+    Column('rim_folds', 'metrics', 'int', 'count',
+           "folds of the largest dimple's rim: its strongest azimuthal mode n ≥ 2 of at least one mean bond"
+           ' in amplitude and four bonds in length, 0 for a rim the mesh cannot tell from a circle',
+           look=('rim folds', 'folds (count)', 1.0, None)),
+    Column('rim_radius_m', 'metrics', 'float', 'm',
+           "mean distance of the largest dimple's rim from its axis (√(2dR − d²) for the reflected cap)"),
+    Column('outer_radius_m', 'metrics', 'float', 'm',
+           'radius of the outer sphere the dimples are measured against'),
     Column('wall_off_fluid', 'metrics', 'float', '–',
            'share of the wall particles with no fluid particle within the contact range r_c (no contact '
            'force): a few per cent in a buckled cell (the outer sheet of a fold pressed onto itself), far '

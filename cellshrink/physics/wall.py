@@ -39,6 +39,16 @@ def bond_energy(length: float, l0: float, area: float, g_t: float) -> float:
     return 2.0 * g_t * area * (0.25 * lam**4 + 0.5 / (lam * lam) - 0.75)
 
 
+@njit(cache=True)
+def stretch_energy(x, n_fluid, bonds, l0, area, g_t):
+    """Total stretching energy Σ_b U_b of the wall (eq. W1), summed in bond order."""
+    e = 0.0
+    for b in range(bonds.shape[0]):
+        d = x[n_fluid + bonds[b, 1]] - x[n_fluid + bonds[b, 0]]
+        e += bond_energy(math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]), l0[b], area[b], g_t)
+    return e
+
+
 @njit(cache=True, inline="always")
 def bond_tangent_stiffness(length: float, l0: float, area: float, g_t: float) -> float:
     """k_t = df_b/dl = (2 G T0 A_b / l0²)(3λ² + 3λ⁻⁴) (§8)."""

@@ -18,7 +18,7 @@ from .draw import (_DPI, _VIEW, _add_3d_axes, _check_view, _colourbar, _cube_lim
                    _square_limits)
 from ..plot.common import output_format, save_atomic
 from .reading import _KPA, _UM, StateDump, read_state
-from .section import make_section
+from .section import dimple_view, make_section
 
 
 def make_state_figure(
@@ -31,6 +31,8 @@ def make_state_figure(
     view: tuple[float, float] = _VIEW,
 ) -> Figure:
     """Build (not save) the two-panel figure of :func:`render_state` for a read state."""
+    if axis == "dimple" and view == _VIEW:  # look into the dimple along its axis
+        view = dimple_view(state) or view
     view = _check_view(view)
     sec = make_section(state, axis, thickness)
     norm, cmap, extend = _pressure_norm([state], pressure_range_kpa)
@@ -144,7 +146,8 @@ def make_montage_figure(
         fig.text((x0 + 0.5 * panel_w) / fig_w, 1.0 - (y0 + 0.5 * label_h) / fig_h, label,
                  ha="center", va="center", fontsize="large", fontweight="bold")
         ax3 = _add_3d_axes(fig, box(x0, y0 + label_h, panel_w, surf_h))
-        _draw_surface(ax3, st, lim3, view, small=True)
+        own = (dimple_view(st) or view) if axis == "dimple" and view == _VIEW else view
+        _draw_surface(ax3, st, lim3, own, small=True)
         ax2 = fig.add_axes(box(x0 + sec_left, y0 + label_h + surf_h + sec_top,
                                panel_w - sec_left - sec_right, sec_h - sec_top - sec_bottom))
         fcoll = _draw_section(ax2, st, sec, norm, cmap, lim2, small=True)
@@ -156,7 +159,9 @@ def make_montage_figure(
     if title:
         fig.text(0.5 * ncol * panel_w / fig_w, 1.0 - 0.5 * head_h / fig_h, title, ha="center", va="center",
                  fontsize="x-large", fontweight="bold")
-    foot = (f"Top: wall surface. Bottom: section through the wall centroid ({_plane_name(axis)}), "
+    through = "the largest dimple's axis (the view above looks along it)" if axis == "dimple" else \
+        f"the wall centroid ({_plane_name(axis)})"
+    foot = (f"Top: wall surface. Bottom: section through {through}, "
             "slab one fluid spacing thick; fluid coloured by pressure, wall particles green, "
             "wall mesh section black. Same axis limits in every panel.")
     fig.text(0.1 / fig_w, 0.5 * foot_h / fig_h, foot, fontsize="x-small", color="0.3", va="center", wrap=True)

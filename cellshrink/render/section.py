@@ -10,9 +10,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..metrics import plane_cut
+from ..metrics.dimples import measure_dimples
 from .reading import _UM, StateDump
 
-_AXES = ("x", "y", "z", "thin")
+_AXES = ("x", "y", "z", "thin", "dimple")
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,13 +72,44 @@ def _plane_frame(state: StateDump, axis: str):
                 a *= -1.0
         w = np.cross(n, u)
         return u, w, n, False, ("u", "v"), "plane normal to the thinnest axis (u: longest)"
+    if axis == "dimple":
+        axis_d = dimple_axis(state)
+        if axis_d is None:
+            return (*_plane_frame(state, "z")[:5], "no dimple: plane z = {c:.1f} µm")
+        w = axis_d
+        u = np.cross(w, eye[np.argmin(np.abs(w))])
+        u /= np.linalg.norm(u)
+        return u, w, np.cross(u, w), False, ("u", "along the dimple axis"), \
+            "plane through the dimple axis (up: out of it)"
     raise ValueError(f"section axis must be one of {', '.join(_AXES)}, got {axis!r}")
+
+
+def _wall(state: StateDump) -> tuple[np.ndarray, np.ndarray]:
+    """The wall's points and its triangles renumbered onto them."""
+    wall = np.unique(state.triangles)
+    return state.points[wall], np.searchsorted(wall, state.triangles)
+
+
+def dimple_axis(state: StateDump) -> np.ndarray | None:
+    """Unit axis of the state's largest dimple (metrics.dimples), pointing out of it; None without one."""
+    b = measure_dimples(*_wall(state))
+    return None if b.dimples == 0 else np.asarray(b.axis, dtype=np.float64)
+
+
+def dimple_view(state: StateDump) -> tuple[float, float] | None:
+    """Camera (elevation, azimuth) in degrees looking into the largest dimple along its axis."""
+    a = dimple_axis(state)
+    if a is None:
+        return None
+    return math.degrees(math.asin(max(-1.0, min(1.0, float(a[2]))))), math.degrees(math.atan2(a[1], a[0]))
 
 
 def make_section(state: StateDump, axis: str = "z", thickness: float | None = None) -> Section:
     """The section of ``state`` by the plane through the wall centroid normal to ``axis``.
 
-    ``axis``: "x", "y", "z" or "thin" (the wall's smallest principal axis).
+    ``axis``: "x", "y", "z", "thin" (the wall's smallest principal axis) or "dimple" (the plane
+    through the largest dimple's axis and the centre of the sphere it is measured against, the axis
+    drawn upwards; plane z where the wall has no dimple).
     ``thickness``: slab thickness in m for the particles drawn (default: one fluid spacing).
     """
     u, w, n, lab, labels, description = _plane_frame(state, axis)
@@ -87,6 +119,8 @@ def make_section(state: StateDump, axis: str = "z", thickness: float | None = No
     if not math.isfinite(thickness) or thickness <= 0.0:
         raise ValueError(f"slab thickness must be a positive length in m, got {thickness!r}")
     origin = state.centroid
+    if axis == "dimple" and not description.startswith("no dimple"):
+        origin = measure_dimples(*_wall(state)).center
     offset = np.array([origin @ u, origin @ w]) if lab else np.zeros(2)
     rel = state.points - origin
     coords = np.stack([rel @ u, rel @ w], axis=1) + offset

@@ -17,7 +17,8 @@ CSV_HEADER = (
     "turgor_window_pa,turgor_target_pa,pressure_interior_pa,volume_m3,surface_area_m2,section_area_m2,"
     "section_perimeter_m,diameter_eq_m,section_diameter_eq_m,feret_m,sphericity,roundness,section_circularity,"
     "section_roundness_imagej,section_aspect_ratio,section_major_m,section_minor_m,section_compactness,"
-    "section_solidity,section_loops,section_holes,wall_off_fluid,fluid_pair_min,fluid_paired,area_surface_norm,"
+    "section_solidity,section_loops,section_holes,dimples,inversion_depth_m,inverted_share,dimple_depth_over_law,"
+    "volume_loss,rim_folds,rim_radius_m,outer_radius_m,wall_off_fluid,fluid_pair_min,fluid_paired,area_surface_norm,"
     "area_section_norm,diameter_norm,perimeter_norm,n_fluid,n_wall,particle_steps_per_s,dt_s,dt_limiter"
 )
 
@@ -31,7 +32,8 @@ def test_docs_columns_md_is_generated_from_the_registry():
 def test_the_csv_columns_are_the_registry_in_order():
     assert ",".join(name for name, _ in METRIC_COLUMNS) == CSV_HEADER
     assert METRIC_COLUMNS == tuple((c.name, c.source) for c in columns.COLUMNS)
-    assert INT_COLUMNS == ("state_index", "steps", "section_loops", "section_holes", "n_fluid", "n_wall")
+    assert INT_COLUMNS == ("state_index", "steps", "section_loops", "section_holes", "dimples", "rim_folds",
+                           "n_fluid", "n_wall")
     assert TEXT_COLUMNS == ("status", "dt_limiter")
     assert list(NORMALISED.items()) == [("area_surface_norm", "surface_area_m2"),
                                         ("area_section_norm", "section_area_m2"),

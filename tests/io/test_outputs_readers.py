@@ -30,7 +30,7 @@ DOCUMENTED = [
     "section_perimeter_m", "diameter_eq_m", "feret_m", "sphericity", "roundness", "area_surface_norm",
     "area_section_norm", "diameter_norm", "perimeter_norm", "n_fluid", "n_wall", "particle_steps_per_s",
 ]
-INTS = ("state_index", "steps", "n_fluid", "n_wall", "section_loops", "section_holes")
+INTS = ("state_index", "steps", "n_fluid", "n_wall", "section_loops", "section_holes", "dimples", "rim_folds")
 TEXT = ("status", "dt_limiter")
 
 

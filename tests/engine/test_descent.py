@@ -1,0 +1,130 @@
+"""The slow route below the wall's rest size (docs/model.md §12.1; cellshrink.engine.descent):
+
+* which states descend (``drying.below_rest``), and what their resolved start says;
+* the bump of the stress-free shape: where it is, how deep and wide;
+* a wall held at its rest volume stays a sphere (§12: no faceting at the five-fold vertices);
+* the fluid laid out in a mirror-buckled wall is inside it, off it by the layout gap, and holds
+  the target mass;
+* a descended state's checkpoint resumes from its particles, bit for bit, without descending again.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from cellshrink.engine import new_state, restore_state
+from cellshrink.engine import step as engine_step
+from cellshrink.engine.callbacks import density_hooks, fluid_outside
+from cellshrink.engine.descent import VolumeControl, bare_wall
+from cellshrink.engine.layout import lay_out_in_wall, rest_vertices, wall_mesh
+from cellshrink.engine.targets import resolve_state
+from cellshrink.geometry import icosahedron_face_centre, icosphere_bond_length_stats
+from cellshrink.params import ModelParams
+from cellshrink.physics.integrate import nearest_wall_distance
+from cellshrink.theory import mirror_buckling_depth
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(before)
+
+
+def _params(level=3, **sections):
+    return ModelParams.for_food("apple", resolution={"wall_subdivisions": level}, **sections)
+
+
+def test_which_states_descend():
+    quench, slow = _params(), _params(drying={"below_rest": "descent"})
+    assert resolve_state(quench, 0.1).start == "estimate"  # the default: the quench layout
+    t = resolve_state(slow, 0.1)
+    assert (t.start, t.layout_pressure) == ("descent", 0.0) and math.isnan(t.layout_radius) and t.compressed
+    for nominal in (1.0, 0.5, 0.2):  # above rest: unchanged
+        assert resolve_state(slow, nominal) == resolve_state(quench, nominal)
+    chain = _params(drying={"below_rest": "descent", "start": "path_below_rest"})
+    assert resolve_state(chain, 0.1).start == "previous"  # the drying path, when asked for
+
+
+def test_bump_of_the_stress_free_shape():
+    p = _params(level=4, wall={"bump_depth": 2.0, "bump_width": 1.5})
+    mesh, unit = wall_mesh(p, 1.0, bumped=True)
+    r_r, t0 = p.derived.rest_radius, p.cell.wall_thickness_m
+    rest = rest_vertices(p, unit, r_r, bumped=True)
+    sink = r_r - np.linalg.norm(rest, axis=1)
+    a = icosahedron_face_centre()
+    deepest = int(np.argmax(sink))
+    width = 1.5 * icosphere_bond_length_stats(4)[2]  # radians on the unit sphere
+    theta = np.arccos(np.clip(unit @ a, -1, 1))
+    assert theta[deepest] == pytest.approx(theta.min(), rel=1e-9)  # at (one of) the vertices nearest the centre
+    assert np.allclose(sink, 2.0 * t0 * np.exp(-(theta / width) ** 2), atol=1e-12 * r_r)
+    # the rest geometry is the bumped one: the wall laid out there carries no stretch
+    plain, _ = wall_mesh(p, 1.0)
+    assert not np.allclose(mesh.l0, plain.l0) and np.allclose(
+        mesh.l0, np.linalg.norm(rest[mesh.bonds[:, 1]] - rest[mesh.bonds[:, 0]], axis=1), rtol=1e-14)
+    assert np.array_equal(wall_mesh(_params(level=4, wall={"bump_depth": 0.0}), 1.0, bumped=True)[0].l0, plain.l0)
+
+
+def test_wall_held_at_its_rest_volume_stays_a_sphere():
+    """The stress-free sphere held at V* = V_rest, kicked with random velocities of 10⁻³ bond per
+    breathing period: ten periods later it is the sphere again, to 2·10⁻⁷ R_r (the rest lengths and
+    angles are the sphere's, so no five-fold vertex facets; a flat rest angle would)."""
+    p = _params(level=3, wall={"bump_depth": 0.0})
+    mesh, unit = wall_mesh(p, 1.0)
+    r_r = p.derived.rest_radius
+    vc = VolumeControl(*bare_wall(p, mesh, rest_vertices(p, unit, r_r, False), r_r), 1e-3, 0.1)
+    bond = float(mesh.l0.mean())
+    vc.s.v[:] = 1e-3 * bond / vc.period * np.random.default_rng(1).standard_normal(vc.s.v.shape)
+    vc.hold(0.25)
+    kicked = float(np.max(np.abs(np.linalg.norm(vc.s.x - vc.s.x.mean(axis=0), axis=1) - r_r)))
+    vc.hold(10.0)
+    r = np.linalg.norm(vc.s.x - vc.s.x.mean(axis=0), axis=1)  # about its centre: the kick's momentum moved it
+    assert kicked > 1e-6 * r_r  # the kick moved it
+    assert np.max(np.abs(r - r_r)) < 2e-7 * r_r
+
+
+def _mirror_buckled(unit, radius, d=0.3, axis=(0.0, 0.0, 1.0)):
+    a = np.asarray(axis) / np.linalg.norm(axis)
+    x = unit * radius
+    z = x @ a
+    cap = z > (1.0 - d) * radius
+    x[cap] += (2.0 * ((1.0 - d) * radius - z[cap]))[:, None] * a
+    return x
+
+
+def test_fluid_laid_out_in_a_mirror_buckled_wall():
+    p = _params(level=4)
+    t = resolve_state(_params(level=4, drying={"below_rest": "descent"}), 0.1)
+    mesh, unit = wall_mesh(p, 1.0, bumped=True)
+    wall = _mirror_buckled(unit, t.rest_radius, mirror_buckling_depth(1.0 - t.stretch**3))
+    lay = lay_out_in_wall(p, mesh, wall, t.mass, t.spacing)
+    nf = lay.n_fluid
+    assert lay.m[:nf].sum() == pytest.approx(t.mass, rel=0.05)
+    dist = np.empty(nf)
+    nearest_wall_distance(lay.x, nf, dist)
+    assert dist.min() >= p.resolution.layout_gap * lay.spacing * (1 - 1e-12)
+    from cellshrink.physics.containment import points_inside_mesh
+    assert points_inside_mesh(lay.x[:nf], wall, mesh.triangles).all()
+    assert np.array_equal(lay.x[nf:], wall) and np.all(lay.rho[nf:] == 0.0)
+
+
+def test_descended_state_resumes_without_descending_again():
+    p = _params(level=2, drying={"below_rest": "descent", "descent_rate": 0.02, "descent_hold": 2.0})
+    s = new_state(p, 0.1)
+    assert s.targets.start == "descent" and not fluid_outside(s).size
+    for _ in range(30):
+        engine_step(s, density_hooks(s))
+    data = s.checkpoint()
+    r = restore_state(p, data)
+    assert r.targets.start == "descent"
+    np.testing.assert_array_equal(r.mesh.l0, s.mesh.l0)  # the bumped rest geometry
+    for _ in range(20):
+        engine_step(s, density_hooks(s))
+        engine_step(r, density_hooks(r))
+    np.testing.assert_array_equal(r.x, s.x)
+    np.testing.assert_array_equal(r.v, s.v)
