@@ -42,8 +42,8 @@ def new_state(params: ModelParams, nominal: float, start: str | None = None, pre
     if targets.start == "previous" or (targets.start == "descent" and previous is not None):
         if previous is None:
             raise ValueError(f"state {nominal:g}: drying.start = previous needs the particles of the state before it")
-        s = CellState(params, targets, lay_out_from(params, targets.contraction, previous,
-                                                             bumped=targets.start == "descent"))
+        layout = lay_out_from(params, targets.contraction, previous, bumped=targets.start == "descent")
+        s = CellState(params, targets, layout)
         s.load_particles(previous)
     elif targets.start == "descent":
         s = CellState(params, targets, lay_out_descended(params, targets))
