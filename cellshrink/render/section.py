@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from ..metrics import plane_cut
-from ..metrics.dimples import measure_dimples
+from ..metrics.dimples import BuckledShape, measure_dimples
 from .reading import _UM, StateDump
 
 _AXES = ("x", "y", "z", "thin", "dimple")
@@ -90,9 +91,15 @@ def _wall(state: StateDump) -> tuple[np.ndarray, np.ndarray]:
     return state.points[wall], np.searchsorted(wall, state.triangles)
 
 
+@lru_cache(maxsize=16)
+def _buckled_shape(state: StateDump) -> BuckledShape:
+    """The buckled-wall measures of a dump's wall, once per dump (a dump is hashed by identity)."""
+    return measure_dimples(*_wall(state))
+
+
 def dimple_axis(state: StateDump) -> np.ndarray | None:
     """Unit axis of the state's largest dimple (metrics.dimples), pointing out of it; None without one."""
-    b = measure_dimples(*_wall(state))
+    b = _buckled_shape(state)
     return None if b.dimples == 0 else np.asarray(b.axis, dtype=np.float64)
 
 
@@ -120,7 +127,7 @@ def make_section(state: StateDump, axis: str = "z", thickness: float | None = No
         raise ValueError(f"slab thickness must be a positive length in m, got {thickness!r}")
     origin = state.centroid
     if axis == "dimple" and not description.startswith("no dimple"):
-        origin = measure_dimples(*_wall(state)).center
+        origin = _buckled_shape(state).center
     offset = np.array([origin @ u, origin @ w]) if lab else np.zeros(2)
     rel = state.points - origin
     coords = np.stack([rel @ u, rel @ w], axis=1) + offset
