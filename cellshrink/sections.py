@@ -213,6 +213,11 @@ class DryingSpec:
                                  "will hold the wall at (a calibration: (V − Σm/ρ)/A of the slow-route apple "
                                  "state X/X0 = 0.1 at level 4, docs/verification.md; 0: the spherical estimate's "
                                  "volume)", ge=0.0, le=2.0)
+    descent_settle: float = param(3.0, "breathing periods the descended wall is held in place after the fluid is "
+                                  "laid out inside it, while the fluid settles: released at once, the layout's "
+                                  "pressure transient (10-100 kPa against the thin wall's p_c of 0.4-2.5 kPa) "
+                                  "blows the dimple out within a thousand steps (docs/model.md §13)", ge=0.0,
+                                  le=1e3)
     descent_release: float = param(20.0, "breathing periods over which the raised κ of the descent is lowered to "
                                    "the wall's own, in 20 geometric steps, at the state's volume", ge=0.0, le=1e3)
 

@@ -4,8 +4,9 @@ its buckled-wall measures beside the isometric law; writes the metrics, run stat
 particles to --output (.json and .npz), and the final wall as scripts/mirror_sections.py reads it
 (.wall.npz).
 
-  python scripts/slow_route_state.py --food apple --nominal 0.1 [--level 4] [--kappa-factor 40 |
-         --bending-floor 1] [--descent-layer 0.36] [--output slow_apple_0.1]
+  python scripts/slow_route_state.py --food apple --nominal 0.1 [--level 4] [--fluid-level 4] [--kappa-factor 40 |
+         --bending-floor 1] [--descent-layer 0.36] [--set contact.design_pressure=ambient]
+         [--output slow_apple_0.1]
 
 --kappa-factor multiplies κ = G T0³/3; --bending-floor sets wall.bending_floor (ℓ in rest bonds).
 """
@@ -23,9 +24,12 @@ def main() -> int:
     ap.add_argument("--food", default="apple", choices=("apple", "carrot", "grape"))
     ap.add_argument("--nominal", type=float, default=0.1)
     ap.add_argument("--level", type=int, default=4)
+    ap.add_argument("--fluid-level", type=int, default=None, help="resolution.fluid_subdivisions (default 4)")
     ap.add_argument("--kappa-factor", type=float, default=1.0)
     ap.add_argument("--bending-floor", type=float, default=0.0)
     ap.add_argument("--descent-layer", type=float, default=None, help="drying.descent_layer (× Δ; 0: the estimate's volume)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="any other parameter, as `cellshrink run --set` takes it (repeatable)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--output", type=Path, default=None)
     args = ap.parse_args()
@@ -36,13 +40,20 @@ def main() -> int:
     numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
     from cellshrink import theory
     from cellshrink.engine import run_state
+    from cellshrink.config import parse_override
     from cellshrink.params import ModelParams
     from cellshrink.verify.mirror import bending_factor_override
 
-    wall = {"bending_floor": args.bending_floor, **bending_factor_override(args.food, args.kappa_factor)}
-    p = ModelParams.for_food(args.food, resolution={"wall_subdivisions": args.level}, wall=wall,
-                             drying={"below_rest": "descent", **({} if args.descent_layer is None else
-                                                                  {"descent_layer": args.descent_layer})})
+    sections: dict[str, dict] = {
+        "wall": {"bending_floor": args.bending_floor, **bending_factor_override(args.food, args.kappa_factor)},
+        "resolution": {"wall_subdivisions": args.level,
+                       **({} if args.fluid_level is None else {"fluid_subdivisions": args.fluid_level})},
+        "drying": {"below_rest": "descent", **({} if args.descent_layer is None else
+                                               {"descent_layer": args.descent_layer})}}
+    for text in args.set:
+        section, key, value = parse_override(text)
+        sections.setdefault(section, {})[key] = value
+    p = ModelParams.for_food(args.food, **sections)
     r = run_state(p, args.nominal)
     m = r.metrics
     law = theory.mirror_buckling_depth(m["volume_loss"])

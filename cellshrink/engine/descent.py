@@ -57,6 +57,21 @@ def bare_wall(params: ModelParams, mesh: WallMesh, rest: np.ndarray, rest_radius
     return w, BareState(x.copy(), w.mass, mesh.hinges.shape[0])
 
 
+def breathing_frequency(g_t: float, area: float, mass: float, rest_radius: float) -> float:
+    """ω_b of a wall of membrane modulus ``g_t`` = G T0, area ``area``, mass ``mass`` and rest radius
+    R_r: ω_b² = 12 G T0/(σ R_r²), σ = mass/area (§12.1); its breathing period T_b = 2π/ω_b."""
+    return math.sqrt(12.0 * g_t * area / (mass * rest_radius**2))
+
+
+def settle_time(params: ModelParams, mesh: WallMesh, rest_radius: float) -> float:
+    """How long a descended state's wall is held in place while the fluid laid out inside it settles:
+    ``drying.descent_settle`` T_b (:class:`~.state.CellState` ``wall_held_until``)."""
+    c = params.cell
+    omega = breathing_frequency(c.wall_shear_modulus_pa * c.wall_thickness_m, float(mesh.area0.sum()),
+                                params.derived.wall_mass_total, rest_radius)
+    return params.drying.descent_settle * 2.0 * math.pi / omega
+
+
 class VolumeControl:
     """The bare wall ``w``, ``s`` stepped under volume control (:mod:`.bare_wall`): the target volume V*
     lowered at ``rate`` V_r per breathing period T_b, or held; mass-proportional damping 2ζω_b.
@@ -71,7 +86,7 @@ class VolumeControl:
         self.w, self.s, self.rate, self.cfl = w, s, rate, cfl
         self.onset_rate, self.onset_pressure = (onset_rate if onset_rate is not None else rate), onset_pressure
         self.p_max, self.snapped = -math.inf, False
-        omega = math.sqrt(12.0 * w.g_t * w.area_rest / (w.mass * s.x.shape[0] * w.rest_radius**2))
+        omega = breathing_frequency(w.g_t, w.area_rest, w.mass * s.x.shape[0], w.rest_radius)
         self.period, self.damping = 2.0 * math.pi / omega, 2.0 * damping_ratio * omega
         self.k_control = control_stiffness * 4.0 * w.g_t / w.rest_radius
         self.v_target, self.t, self.steps = w.v_rest, 0.0, 0

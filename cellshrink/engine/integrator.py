@@ -14,7 +14,7 @@ from ..physics.integrate import advance_density, drift, kick
 from ..physics.transfer import fluid_mass, moisture_mass_rate, scale_fluid_mass, turgor_mass_rate
 from ..physics.wall import implicit_dashpot
 from . import rhs
-from .descent import lay_out_descended
+from .descent import lay_out_descended, settle_time
 from .layout import lay_out, lay_out_from
 from .state import CellState
 from .targets import ResolvedState, resolve_state
@@ -33,7 +33,8 @@ def new_state(params: ModelParams, nominal: float, start: str | None = None, pre
     :meth:`CellState.particles`, as many as that state had); the transfer law then takes the fluid
     to this state's target, as drying would. A ``descent`` state (§12.1) lowers its wall and lays the
     fluid out inside it (:func:`~.descent.lay_out_descended`), or, given ``previous`` (a checkpoint
-    of it), starts from those particles without descending again.
+    of it), starts from those particles without descending again; its wall is held in place for the
+    first ``drying.descent_settle`` T_b while the fluid settles (:func:`~.descent.settle_time`).
     """
     params.validate()
     targets = resolved if resolved is not None else resolve_state(params, nominal, start)
@@ -50,6 +51,8 @@ def new_state(params: ModelParams, nominal: float, start: str | None = None, pre
     else:
         s = CellState(params, targets, lay_out(params, targets.contraction, targets.layout_radius,
                                                targets.layout_pressure))
+    if targets.start == "descent":
+        s.wall_held_until = settle_time(params, s.mesh, targets.rest_radius)
     rhs.rebuild(s)
     rhs.continuity(s)
     rhs.evaluate(s)
@@ -99,9 +102,12 @@ def step(s: CellState, before_forces: Iterable[Hook] = ()) -> None:
     half = 0.5 * dt
     implicit = s.numerics.implicit_dashpot
     gamma, bonds, work = s.numerics.wall_damping, s.mesh.bonds, s.dashpot_work
+    held = s.t < s.wall_held_until  # a descended wall held while the fluid settles (§12.1)
     kick(s.v, s.acc, half, nf)
     if implicit:
         implicit_dashpot(s.x, s.v, s.m, nf, bonds, gamma, half, work)
+    if held:
+        s.v[nf:] = 0.0
     drift(s.x, s.v, dt, nf)
     s.t += dt
     s.last_dt = dt
@@ -118,5 +124,7 @@ def step(s: CellState, before_forces: Iterable[Hook] = ()) -> None:
     kick(s.v, s.acc, half, nf)
     if implicit:
         implicit_dashpot(s.x, s.v, s.m, nf, bonds, gamma, half, work)
+    if held:
+        s.v[nf:] = 0.0
     set_dt(s)
     count_limiter(s)

@@ -91,7 +91,7 @@ class CellState:
         "forces", "wall_forces", "fluid_terms", "pair_out", "hinge_work", "dashpot_work", "bending_energy",
         # time, step and the transfer law
         "t", "step_count", "dt", "last_dt", "limiter", "limiter_counts", "h", "rebuilds", "pair_evaluations",
-        "mass_delivered", "mass_initial", "turgor_filtered",
+        "mass_delivered", "mass_initial", "turgor_filtered", "wall_held_until",
         # measured per step
         "turgor", "turgor_abs", "volume", "wall_area", "v_max", "a_max", "v_rms", "kinetic_energy", "finite",
     )
@@ -134,6 +134,7 @@ class CellState:
         self.rebuilds = 0
         self.pair_evaluations = 0
         self.mass_delivered = 0.0
+        self.wall_held_until = 0.0  # simulated time up to which the wall is held in place (§12.1 settle)
         self.mass_initial = fluid_mass(self.m, n_f)
         # two-stage low-pass filter of the turgor seen by the transfer law (docs/model.md D2)
         turgor_mode = self.numerics.turgor_mode

@@ -6,6 +6,7 @@
 * a wall held at its rest volume stays a sphere (§12: no faceting at the five-fold vertices);
 * the fluid laid out in a mirror-buckled wall is inside it, off it by the layout gap, and holds
   the target mass;
+* a descended state's wall is held while its fluid settles, then released;
 * a descended state's checkpoint resumes from its particles, bit for bit, without descending again.
 """
 
@@ -143,19 +144,46 @@ def test_fluid_laid_out_in_a_mirror_buckled_wall():
     assert np.array_equal(lay.x[nf:], wall) and np.all(lay.rho[nf:] == 0.0)
 
 
-def test_descended_state_resumes_without_descending_again():
+def test_descended_wall_held_while_the_fluid_settles():
+    """The wall stands still for drying.descent_settle breathing periods T_b = 2π R_r √(σ/(12 G T0))
+    after the fluid is laid out (σ the wall's mass per area), the fluid moving; then it is released."""
     p = _params(level=2, drying={"below_rest": "descent", "descent_rate": 0.02, "descent_hold": 2.0,
-                                 "descent_release": 2.0})
+                                 "descent_release": 2.0, "descent_settle": 0.1})
+    s = new_state(p, 0.1)
+    c, nf = p.cell, s.n_fluid
+    sigma = p.derived.wall_mass_total / s.mesh.area0.sum()
+    t_b = 2 * math.pi * s.targets.rest_radius * math.sqrt(sigma / (12 * c.wall_shear_modulus_pa * c.wall_thickness_m))
+    assert s.wall_held_until == pytest.approx(0.1 * t_b, rel=1e-12)
+    wall0, fluid0 = s.x[nf:].copy(), s.x[:nf].copy()
+    hooks = density_hooks(s)
+    held = 0
+    while s.t + s.dt <= s.wall_held_until:
+        engine_step(s, hooks)
+        held += 1
+    assert held >= 10
+    np.testing.assert_array_equal(s.x[nf:], wall0)
+    assert not s.v[nf:].any()
+    assert np.abs(s.x[:nf] - fluid0).max() > 0.0
+    for _ in range(5):
+        engine_step(s, hooks)
+    assert np.abs(s.x[nf:] - wall0).max() > 0.0 and s.v[nf:].any()  # released
+
+
+def test_descended_state_resumes_without_descending_again():
+    # the wall is released between the checkpoint (step 30) and the end (step 50)
+    p = _params(level=2, drying={"below_rest": "descent", "descent_rate": 0.02, "descent_hold": 2.0,
+                                 "descent_release": 2.0, "descent_settle": 0.18})
     s = new_state(p, 0.1)
     assert s.targets.start == "descent" and not fluid_outside(s).size
     for _ in range(30):
         engine_step(s, density_hooks(s))
     data = s.checkpoint()
     r = restore_state(p, data)
-    assert r.targets.start == "descent"
+    assert r.targets.start == "descent" and r.t < r.wall_held_until == s.wall_held_until
     np.testing.assert_array_equal(r.mesh.l0, s.mesh.l0)  # the bumped rest geometry
     for _ in range(20):
         engine_step(s, density_hooks(s))
         engine_step(r, density_hooks(r))
+    assert s.t > s.wall_held_until
     np.testing.assert_array_equal(r.x, s.x)
     np.testing.assert_array_equal(r.v, s.v)
