@@ -106,6 +106,11 @@ class ContactSpec:
                                   "r0 = 1.7 × longest bond/√3 (§11.8)")
     design_pressure: str = param("fresh", "pressure D_rep is designed for (eq. C3): fresh = P_T0, or ambient "
                                  "= p_a below the wall's rest size (D14)", choices=("fresh", "ambient"))
+    descent_design: str = param("ambient", "pressure D_rep is designed for in a state reached by the slow route "
+                                "once its wall is released (§12.1, drying.descent_settle): ambient = p_a, the "
+                                "pressure its fluid holds (D14), or as = as contact.design_pressure; while the "
+                                "wall is held it is designed as contact.design_pressure (docs/model.md §13)",
+                                choices=("ambient", "as"))
 
 
 @dataclass(frozen=True)
@@ -207,12 +212,13 @@ class DryingSpec:
                                  "and grows; the thin wall crumples at its onset) and has it lowered to its own κ "
                                  "at the state's volume over drying.descent_release breathing periods (§12.1, "
                                  "docs/model.md §13; 0: descend at the wall's own κ)", ge=0.0, le=1e9)
-    descent_layer: float = param(0.36, "thickness of the layer next to the wall that the fluid leaves empty, × "
+    descent_layer: float = param(0.28, "thickness of the layer next to the wall that the fluid leaves empty, × "
                                  "the state's fluid spacing: the descent ends at the water's own volume "
-                                 "(mass/ρ0) plus this layer over the wall's rest area, the volume the fluid "
-                                 "will hold the wall at (a calibration: (V − Σm/ρ)/A of the slow-route apple "
-                                 "state X/X0 = 0.1 at level 4, docs/verification.md; 0: the spherical estimate's "
-                                 "volume)", ge=0.0, le=2.0)
+                                 "(mass/ρ0) plus this layer over the wall's rest area, near the volume the fluid "
+                                 "will hold the wall at (a calibration: the released fluid holds it at 0.18-0.20, "
+                                 "apple and grape X/X0 = 0.1 at level 4; laid out below 0.28 the held fluid left "
+                                 "the apple wall; docs/verification.md; 0: the spherical estimate's volume)",
+                                 ge=0.0, le=2.0)
     descent_settle: float = param(3.0, "breathing periods the descended wall is held in place after the fluid is "
                                   "laid out inside it, while the fluid settles: released at once, the layout's "
                                   "pressure transient (10-100 kPa against the thin wall's p_c of 0.4-2.5 kPa) "

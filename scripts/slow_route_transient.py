@@ -6,7 +6,7 @@ rough it makes the wall (τ, the outer-sphere fit's tolerance) and the load the 
 turgor: the net outward contact and ambient load per area, docs/model.md §7).
 
   python scripts/slow_route_transient.py --food apple --nominal 0.1 [--kappa-factor 40] [--steps 8000]
-         [--settle 3]
+         [--settle 3] [--set contact.descent_design=as]
 
 --settle sets drying.descent_settle, the breathing periods the wall is held in place after the layout
 while the fluid settles (0: released at once).
@@ -27,17 +27,24 @@ def main() -> int:
     ap.add_argument("--kappa-factor", type=float, default=1.0)
     ap.add_argument("--steps", type=int, default=8000)
     ap.add_argument("--settle", type=float, default=None, help="drying.descent_settle (T_b)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="any other parameter, as `cellshrink run --set` takes it (repeatable)")
     args = ap.parse_args()
 
+    from cellshrink.config import parse_override
     from cellshrink.engine import density_hooks, new_state, step
     from cellshrink.metrics.dimples import measure_dimples
     from cellshrink.params import ModelParams
     from cellshrink.verify.mirror import bending_factor_override
 
-    wall = bending_factor_override(args.food, args.kappa_factor)
-    p = ModelParams.for_food(args.food, resolution={"wall_subdivisions": args.level}, wall=wall,
-                             drying={"below_rest": "descent",
-                                     **({} if args.settle is None else {"descent_settle": args.settle})})
+    sections: dict[str, dict] = {
+        "wall": bending_factor_override(args.food, args.kappa_factor),
+        "resolution": {"wall_subdivisions": args.level},
+        "drying": {"below_rest": "descent", **({} if args.settle is None else {"descent_settle": args.settle})}}
+    for text in args.set:
+        section, key, value = parse_override(text)
+        sections.setdefault(section, {})[key] = value
+    p = ModelParams.for_food(args.food, **sections)
     t0 = time.perf_counter()
     s = new_state(p, args.nominal)
     n_wall = int(s.mesh.triangles.max()) + 1

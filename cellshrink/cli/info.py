@@ -119,7 +119,10 @@ def _print_plan(config: Path, run_config, plan) -> None:
         echo(f"  ambient pressure  {p_a:.4g} Pa ({source}) in the fluid and on the outside of the wall below its rest size "
              "(docs/model.md D13): X/X0 = " + (", ".join(f"{x:g}" for x in below) or "none of the states")
              + ("; the wall-fluid contact is designed for it there (contact.design_pressure = ambient, D14)"
-                if p.contact.design_pressure == "ambient" else ""))
+                if p.contact.design_pressure == "ambient" else
+                "; in the states reached by the slow route the wall-fluid contact is designed for it once the "
+                "wall is released (contact.descent_design = ambient)"
+                if p.drying.below_rest == "descent" and p.contact.descent_design == "ambient" else ""))
     echo("  per state         nominal  tau_eff [s]  window [s]  ~steps  lambda   regime")
     for s in plan.states:
         note = "; r0 follows the wall" if s.r0_follows_wall else ""

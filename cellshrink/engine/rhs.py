@@ -55,7 +55,8 @@ def rebuild(s: CellState) -> None:
 
 
 def set_contact(s: CellState) -> None:
-    """r0, r_c, D_rep, D_att and the list skin from the current spacing h/η and wall area (eq. C3, D3).
+    """r0, r_c, D_rep, D_att and the list skin from the current spacing h/η and wall area (eq. C3, D3);
+    D_rep designed for the state's released design pressure once a descended wall is released (§12.1).
 
     r0 = r0_factor·Δ, or, where that would break the containment rule of §6 (a dried wall no longer
     shrinking with the fluid), r0 = CONTAINMENT_RATIO × longest bond when ``contact.r0_follows_wall``.
@@ -67,7 +68,8 @@ def set_contact(s: CellState) -> None:
     r0 = c.r0_factor * spacing
     if c.r0_follows_wall:
         r0 = max(r0, CONTAINMENT_RATIO * longest_bond(s.x, s.n_fluid, s.mesh.bonds))
-    d_rep = theory.contact_repulsion_strength(s.targets.contact_design, area / s.n_wall, spacing, c.standoff,
+    design = s.targets.contact_design if s.t < s.wall_held_until else s.targets.released_contact_design
+    d_rep = theory.contact_repulsion_strength(design, area / s.n_wall, spacing, c.standoff,
                                               c.rc_factor, c.attraction_ratio, r0)
     s.contact = ContactLaw(r0, c.rc_factor * r0, d_rep, c.attraction_ratio * d_rep)
     s.neighbours.skin = p.numerics.neighbour_skin * spacing

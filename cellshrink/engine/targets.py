@@ -66,6 +66,7 @@ class ResolvedState:
     layout_pressure: float  # the fluid pressure it is laid out at (§3); NaN (previous); 0 (descent)
     ambient: float  # p_a in the fluid and outside the wall (eq. A1, D13); 0 above rest
     contact_design: float  # the pressure the contact's D_rep is designed for (eq. C3, D14)
+    released_contact_design: float  # the same once a descended wall is released (§12.1); else contact_design
     shepard: bool  # the Shepard re-normalisation (eq. F6) runs in this state
     tau_eff: float  # the transfer time: τ/a (turgor mode) or τ_m (moisture mode)
     tau_moisture: float  # τ_m of eq. T2
@@ -124,6 +125,7 @@ def resolve_state(params: ModelParams, nominal: float, start: str | None = None)
     start = start or _start_rule(p, nominal, stretch)
     below = below_rest(stretch)
     ambient = d.background_pressure if below else 0.0
+    design = contact_design_pressure(p, ambient > 0.0)
     coarsening = fluid_coarsening(p, radius, rest)
     tau = transfer_time(p, mode, radius, rest)
     in_place = _settles_in_place(mode, start, nominal, stretch)
@@ -139,7 +141,9 @@ def resolve_state(params: ModelParams, nominal: float, start: str | None = None)
         spacing=d.spacing * radius / d.radius * coarsening,
         layout_radius={"fresh": d.radius, "estimate": radius}.get(start, math.nan),
         layout_pressure=_layout_pressure(p, start, mode, turgor, estimate),
-        ambient=ambient, contact_design=contact_design_pressure(p, ambient > 0.0),
+        ambient=ambient, contact_design=design,
+        released_contact_design=ambient if start == "descent" and p.contact.descent_design == "ambient"
+        and ambient > 0.0 else design,
         shepard=correction == "shepard" or (correction == "shepard_above_rest" and not compressed(stretch)),
         tau_eff=tau, tau_moisture=moisture_time(p), settles_in_place=in_place,
         window=window_length(p, tau, in_place), full_window=window_length(p, tau, False),

@@ -6,7 +6,8 @@
 * a wall held at its rest volume stays a sphere (§12: no faceting at the five-fold vertices);
 * the fluid laid out in a mirror-buckled wall is inside it, off it by the layout gap, and holds
   the target mass;
-* a descended state's wall is held while its fluid settles, then released;
+* a descended state's wall is held while its fluid settles, then released with the contact of its
+  ambient;
 * a descended state's checkpoint resumes from its particles, bit for bit, without descending again.
 """
 
@@ -18,7 +19,7 @@ import numba
 import numpy as np
 import pytest
 
-from cellshrink.engine import new_state, restore_state
+from cellshrink.engine import new_state, restore_state, rhs
 from cellshrink.engine import step as engine_step
 from cellshrink.engine.callbacks import density_hooks, fluid_outside
 from cellshrink.engine.descent import VolumeControl, bare_wall, descent_bending_factor
@@ -146,7 +147,8 @@ def test_fluid_laid_out_in_a_mirror_buckled_wall():
 
 def test_descended_wall_held_while_the_fluid_settles():
     """The wall stands still for drying.descent_settle breathing periods T_b = 2π R_r √(σ/(12 G T0))
-    after the fluid is laid out (σ the wall's mass per area), the fluid moving; then it is released."""
+    after the fluid is laid out (σ the wall's mass per area), the fluid moving; then it is released,
+    and the contact designed for the ambient (contact.descent_design)."""
     p = _params(level=2, drying={"below_rest": "descent", "descent_rate": 0.02, "descent_hold": 2.0,
                                  "descent_release": 2.0, "descent_settle": 0.1})
     s = new_state(p, 0.1)
@@ -164,9 +166,25 @@ def test_descended_wall_held_while_the_fluid_settles():
     np.testing.assert_array_equal(s.x[nf:], wall0)
     assert not s.v[nf:].any()
     assert np.abs(s.x[:nf] - fluid0).max() > 0.0
+    held_contact = s.contact
+    engine_step(s, hooks)  # the step that releases it
+    released_contact = s.contact
     for _ in range(5):
         engine_step(s, hooks)
     assert np.abs(s.x[nf:] - wall0).max() > 0.0 and s.v[nf:].any()  # released
+    # released, the contact is designed for the ambient p_a its fluid holds (eq. C3 is linear in D_rep)
+    p_a, p_t0 = p.derived.background_pressure, p.cell.turgor_fresh_pa
+    assert s.targets.contact_design == p_t0 and s.targets.released_contact_design == p_a
+    assert released_contact.d_rep / held_contact.d_rep == pytest.approx(p_a / p_t0, rel=0.02)
+    t, s.t = s.t, 0.0  # the same geometry, held and released
+    rhs.set_contact(s)
+    as_held = s.contact
+    s.t = t
+    rhs.set_contact(s)
+    assert s.contact.d_rep / as_held.d_rep == pytest.approx(p_a / p_t0, rel=1e-12) and s.contact.r0 == as_held.r0
+    assert released_contact.d_att == pytest.approx(0.1 * released_contact.d_rep, rel=1e-12)
+    same = _params(level=2, contact={"descent_design": "as"}, drying={"below_rest": "descent"})
+    assert resolve_state(same, 0.1).released_contact_design == p_t0
 
 
 def test_descended_state_resumes_without_descending_again():
