@@ -224,6 +224,11 @@ class DryingSpec:
                                   "pressure transient (10-100 kPa against the thin wall's p_c of 0.4-2.5 kPa) "
                                   "blows the dimple out within a thousand steps (docs/model.md §13)", ge=0.0,
                                   le=1e3)
+    descent_settle_contact: float = param(1.0, "while the descended wall is held, the wall-fluid contact is "
+                                          "designed for this × contact.design_pressure's pressure: the layout's "
+                                          "load on a deep cup (2.2 × P_T0 on carrot 0.1) pushes fluid through the "
+                                          "inverted sheet; 5 held carrot 0.1's through the hold, not apple "
+                                          "0.05's (docs/verification.md)", ge=1.0, le=100.0)
     descent_release: float = param(20.0, "breathing periods over which the raised κ of the descent is lowered to "
                                    "the wall's own, in 20 geometric steps, at the state's volume", ge=0.0, le=1e3)
 

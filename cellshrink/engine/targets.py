@@ -141,7 +141,7 @@ def resolve_state(params: ModelParams, nominal: float, start: str | None = None)
         spacing=d.spacing * radius / d.radius * coarsening,
         layout_radius={"fresh": d.radius, "estimate": radius}.get(start, math.nan),
         layout_pressure=_layout_pressure(p, start, mode, turgor, estimate),
-        ambient=ambient, contact_design=design,
+        ambient=ambient, contact_design=design * (p.drying.descent_settle_contact if start == "descent" else 1.0),
         released_contact_design=ambient if start == "descent" and p.contact.descent_design == "ambient"
         and ambient > 0.0 else design,
         shepard=correction == "shepard" or (correction == "shepard_above_rest" and not compressed(stretch)),

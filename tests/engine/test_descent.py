@@ -185,6 +185,10 @@ def test_descended_wall_held_while_the_fluid_settles():
     assert released_contact.d_att == pytest.approx(0.1 * released_contact.d_rep, rel=1e-12)
     same = _params(level=2, contact={"descent_design": "as"}, drying={"below_rest": "descent"})
     assert resolve_state(same, 0.1).released_contact_design == p_t0
+    raised = resolve_state(_params(level=2, drying={"below_rest": "descent", "descent_settle_contact": 5.0}), 0.1)
+    assert (raised.contact_design, raised.released_contact_design) == (5.0 * p_t0, p_a)
+    above = _params(level=2, drying={"below_rest": "descent", "descent_settle_contact": 5.0})
+    assert resolve_state(above, 0.5).contact_design == p_t0  # only a descended state's held wall
 
 
 def test_descended_state_resumes_without_descending_again():
