@@ -61,6 +61,16 @@ def validate(config: Path = ConfigArg, overrides: Optional[List[str]] = SetOpt, 
     _print_plan(config, run_config, plan)
 
 
+def _ambient_contact_note(p) -> str:
+    """Where the wall-fluid contact is designed for the ambient pressure (D14, contact.descent_design)."""
+    if p.contact.design_pressure == "ambient":
+        return "; the wall-fluid contact is designed for it there (contact.design_pressure = ambient, D14)"
+    if p.drying.below_rest == "descent" and p.contact.descent_design == "ambient":
+        return ("; in the states reached by the slow route the wall-fluid contact is designed for it once the "
+                "wall is released (contact.descent_design = ambient)")
+    return ""
+
+
 def _print_plan(config: Path, run_config, plan) -> None:
     from ..plan import ONE_THREAD_RATE
 
@@ -118,11 +128,7 @@ def _print_plan(config: Path, run_config, plan) -> None:
                   f"{p.numerics.background_pressure_ratio:g} x the wall's buckling pressure {p.derived.buckling_pressure:.4g} Pa")
         echo(f"  ambient pressure  {p_a:.4g} Pa ({source}) in the fluid and on the outside of the wall below its rest size "
              "(docs/model.md D13): X/X0 = " + (", ".join(f"{x:g}" for x in below) or "none of the states")
-             + ("; the wall-fluid contact is designed for it there (contact.design_pressure = ambient, D14)"
-                if p.contact.design_pressure == "ambient" else
-                "; in the states reached by the slow route the wall-fluid contact is designed for it once the "
-                "wall is released (contact.descent_design = ambient)"
-                if p.drying.below_rest == "descent" and p.contact.descent_design == "ambient" else ""))
+             + _ambient_contact_note(p))
     echo("  per state         nominal  tau_eff [s]  window [s]  ~steps  lambda   regime")
     for s in plan.states:
         note = "; r0 follows the wall" if s.r0_follows_wall else ""
