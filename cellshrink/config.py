@@ -148,6 +148,15 @@ def parse_override(text: str, origin: str = "--set") -> tuple[str, str | None, A
     return parts[0], parts[1], value
 
 
+def apply_overrides(sections: dict[str, dict], texts) -> dict[str, dict]:
+    """``sections`` (section → {key: value}, as ModelParams.for_food takes them) with each
+    ``section.key=value`` of ``texts`` (:func:`parse_override`) set in it; for scripts' ``--set``."""
+    for text in texts:
+        section, key, value = parse_override(text)
+        sections.setdefault(section, {})[key] = value
+    return sections
+
+
 def _merge_override(data: dict[str, Any], section: str, key: str | None, value: Any) -> None:
     if key is None:
         data[section] = value

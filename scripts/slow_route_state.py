@@ -40,7 +40,7 @@ def main() -> int:
     numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
     from cellshrink import theory
     from cellshrink.engine import run_state
-    from cellshrink.config import parse_override
+    from cellshrink.config import apply_overrides
     from cellshrink.params import ModelParams
     from cellshrink.verify.mirror import bending_factor_override
 
@@ -50,10 +50,7 @@ def main() -> int:
                        **({} if args.fluid_level is None else {"fluid_subdivisions": args.fluid_level})},
         "drying": {"below_rest": "descent", **({} if args.descent_layer is None else
                                                {"descent_layer": args.descent_layer})}}
-    for text in args.set:
-        section, key, value = parse_override(text)
-        sections.setdefault(section, {})[key] = value
-    p = ModelParams.for_food(args.food, **sections)
+    p = ModelParams.for_food(args.food, **apply_overrides(sections, args.set))
     r = run_state(p, args.nominal)
     m = r.metrics
     law = theory.mirror_buckling_depth(m["volume_loss"])

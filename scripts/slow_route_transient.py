@@ -31,7 +31,7 @@ def main() -> int:
                     help="any other parameter, as `cellshrink run --set` takes it (repeatable)")
     args = ap.parse_args()
 
-    from cellshrink.config import parse_override
+    from cellshrink.config import apply_overrides
     from cellshrink.engine import density_hooks, new_state, step
     from cellshrink.metrics.dimples import measure_dimples
     from cellshrink.params import ModelParams
@@ -41,10 +41,7 @@ def main() -> int:
         "wall": bending_factor_override(args.food, args.kappa_factor),
         "resolution": {"wall_subdivisions": args.level},
         "drying": {"below_rest": "descent", **({} if args.settle is None else {"descent_settle": args.settle})}}
-    for text in args.set:
-        section, key, value = parse_override(text)
-        sections.setdefault(section, {})[key] = value
-    p = ModelParams.for_food(args.food, **sections)
+    p = ModelParams.for_food(args.food, **apply_overrides(sections, args.set))
     t0 = time.perf_counter()
     s = new_state(p, args.nominal)
     n_wall = int(s.mesh.triangles.max()) + 1
