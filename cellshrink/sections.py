@@ -190,12 +190,12 @@ class DryingSpec:
                                  "D2)", gt=0.0, le=1.0)
     moisture_time_s: float = param(0.0, "relaxation time τ_m of the moisture mode if > 0; else τ_fresh/a "
                                    "(eq. T2)", unit="s", ge=0.0)
-    below_rest: str = param("quench", "how a state below the wall's rest size is reached when it would start "
+    below_rest: str = param("descent", "how a state below the wall's rest size is reached when it would start "
                             "from its estimate (§12.1): quench (laid out as a sphere already smaller than the rest "
                             "size, with the random imperfection wall.imperfection: a fast quench), descent (the "
                             "slow route: the wall alone lowered under volume control from its rest shape to the "
-                            "volume of the state's water, then filled with the fluid; not yet the default, see "
-                            "docs/verification.md)", choices=("quench", "descent"))
+                            "volume of the state's water, then filled with the fluid, docs/model.md §13; the default but for "
+                            "carrot, whose preset keeps quench: docs/verification.md)", choices=("quench", "descent"))
     descent_rate: float = param(2e-3, "volume the descent removes per breathing period T_b = 2π/ω_b of the wall, "
                                 "× its rest volume (§12.1)", gt=0.0, le=0.1)
     descent_onset_rate: float = param(2.5e-4, "the same, from the moment the wall's pressure exceeds "
@@ -224,11 +224,17 @@ class DryingSpec:
                                   "pressure transient (10-100 kPa against the thin wall's p_c of 0.4-2.5 kPa) "
                                   "blows the dimple out within a thousand steps (docs/model.md §13)", ge=0.0,
                                   le=1e3)
-    descent_settle_contact: float = param(1.0, "while the descended wall is held, the wall-fluid contact is "
-                                          "designed for this × contact.design_pressure's pressure: the layout's "
-                                          "load on a deep cup (2.2 × P_T0 on carrot 0.1) pushes fluid through the "
-                                          "inverted sheet; 5 held carrot 0.1's through the hold, not apple "
-                                          "0.05's (docs/verification.md)", ge=1.0, le=100.0)
+    descent_settle_contact: float = param(5.0, "while the descended wall is held, the wall-fluid contact is "
+                                          "designed for this × contact.design_pressure's pressure: at 1 the "
+                                          "layout's load on a deep cup (2.2 × P_T0 on carrot 0.1) pushes fluid "
+                                          "through the inverted sheet within 100 steps (docs/verification.md)",
+                                          ge=1.0, le=100.0)
+    descent_soften: float = param(1.5, "breathing periods at the end of the hold (drying.descent_settle, at most "
+                                  "all of it) over which the held wall's contact design is lowered "
+                                  "geometrically to the released one, so that the fluid expands into the "
+                                  "released contact's stand-off while the wall is still held: switched at once "
+                                  "at the release, the held fluid (850 kPa on carrot 0.1) bursts through the "
+                                  "wall within 100 steps (0: at once)", ge=0.0, le=1e3)
     descent_release: float = param(20.0, "breathing periods over which the raised κ of the descent is lowered to "
                                    "the wall's own, in 20 geometric steps, at the state's volume", ge=0.0, le=1e3)
 

@@ -224,7 +224,8 @@ def test_validate_names_the_ambient_pressure_and_the_states_below_rest():
     done = cli("validate", ROOT / "configs" / "apple.toml")
     line = [x for x in done.stdout.splitlines() if x.strip().startswith("ambient pressure")]
     assert len(line) == 1, done.stdout
-    assert "3185 Pa (4 x the wall's buckling pressure 796.3 Pa)" in line[0] and line[0].endswith("X/X0 = 0.1"), line[0]
+    assert "3185 Pa (4 x the wall's buckling pressure 796.3 Pa)" in line[0] and "X/X0 = 0.1;" in line[0], line[0]
+    assert line[0].endswith("once the wall is released (contact.descent_design = ambient)"), line[0]
     absolute = cli("validate", ROOT / "configs" / "apple.toml", "--set", "numerics.background_pressure_pa=5000")
     assert "5000 Pa (numerics.background_pressure_pa)" in absolute.stdout, absolute.stdout
     off = cli("validate", ROOT / "configs" / "apple.toml", "--set", "numerics.background_pressure_ratio=0")

@@ -110,8 +110,8 @@ def step(s: CellState, before_forces: Iterable[Hook] = ()) -> None:
         s.v[nf:] = 0.0
     drift(s.x, s.v, dt, nf)
     s.t += dt
-    if held and s.t >= s.wall_held_until:
-        rhs.set_contact(s)  # released: the contact of the released wall (contact.descent_design)
+    if held and (s.t >= s.wall_held_until or s.t > rhs.softening_from(s)):
+        rhs.set_contact(s)  # softened or released: the contact of the released wall (contact.descent_design)
     s.last_dt = dt
     s.step_count += 1
     if rhs.needs_rebuild(s):

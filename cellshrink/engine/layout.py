@@ -19,7 +19,7 @@ from ..geometry import (bond_incidence, bond_rest_areas, fluid_shell_count, flui
 from ..metrics.dimples import outer_sphere
 from ..params import NEAR_REST, ModelParams
 from ..physics.bending import hinge_rest_state
-from ..physics.containment import points_inside_mesh
+from ..physics.containment import points_inside_mesh, surface_offsets
 from ..physics.integrate import nearest_wall_distance
 from ..physics.self_contact import self_contact_strength, wall_exclusion_csr
 
@@ -254,16 +254,31 @@ def fluid_inside_wall(params: ModelParams, wall_x: np.ndarray, triangles: np.nda
     """The fluid lattice at ``spacing`` Δ inside the wall ``wall_x`` of any shape (a buckled wall):
     the shells of the sphere through the outer wall (:func:`cellshrink.metrics.dimples.outer_sphere`),
     the outermost ``layout_gap``·Δ inside it as in a spherical layout (§3), kept where they are inside
-    the wall mesh and at least ``layout_gap``·Δ from every wall particle (§12.1)."""
+    the wall mesh and at least ``layout_gap``·Δ from every wall particle. Where the lattice does not
+    follow the wall (an inverted cap) such a point can still lie next to a triangle's plane, from where
+    the fluid's first push sends it through the wall: a point closer to the wall's surface than half
+    the gap is moved away from it along the line to its closest surface point, to that distance, and
+    dropped if it is then still too close to the surface or to a wall particle (§12.1)."""
     centre, radius, _ = outer_sphere(wall_x)
     gap = params.resolution.layout_gap * spacing
     lattice = fluid_shell_lattice(radius - gap, spacing, seed=params.numerics.seed) + centre
-    inside = points_inside_mesh(lattice, np.ascontiguousarray(wall_x), triangles)
-    pts = lattice[inside]
-    both = np.concatenate([pts, wall_x])
+    wall = np.ascontiguousarray(wall_x)
+    pts = lattice[points_inside_mesh(lattice, wall, triangles)]
+    pts = pts[_wall_particle_distance(pts, wall) >= gap]
+    off = surface_offsets(pts, wall, triangles)
+    d = np.sqrt((off**2).sum(axis=1))
+    near = d < 0.5 * gap
+    pts[near] += off[near] * ((0.5 * gap - d[near]) / np.maximum(d[near], 1e-30 * spacing))[:, None]
+    d_after = np.sqrt((surface_offsets(pts, wall, triangles) ** 2).sum(axis=1))
+    keep = (d_after >= 0.499 * gap) & (_wall_particle_distance(pts, wall) >= gap)
+    return pts[keep & points_inside_mesh(pts, wall, triangles)]
+
+
+def _wall_particle_distance(pts: np.ndarray, wall: np.ndarray) -> np.ndarray:
+    """Distance from each point to the nearest wall particle."""
     dist = np.empty(pts.shape[0])
-    nearest_wall_distance(both, pts.shape[0], dist)
-    return pts[dist >= gap]
+    nearest_wall_distance(np.concatenate([pts, wall]), pts.shape[0], dist)
+    return dist
 
 
 def lay_out_in_wall(params: ModelParams, mesh: WallMesh, wall_x: np.ndarray, target_mass: float,

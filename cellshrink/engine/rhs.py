@@ -68,11 +68,32 @@ def set_contact(s: CellState) -> None:
     r0 = c.r0_factor * spacing
     if c.r0_follows_wall:
         r0 = max(r0, CONTAINMENT_RATIO * longest_bond(s.x, s.n_fluid, s.mesh.bonds))
-    design = s.targets.contact_design if s.t < s.wall_held_until else s.targets.released_contact_design
+    design = contact_design_now(s)
     d_rep = theory.contact_repulsion_strength(design, area / s.n_wall, spacing, c.standoff,
                                               c.rc_factor, c.attraction_ratio, r0)
     s.contact = ContactLaw(r0, c.rc_factor * r0, d_rep, c.attraction_ratio * d_rep)
     s.neighbours.skin = p.numerics.neighbour_skin * spacing
+
+
+def softening_from(s: CellState) -> float:
+    """When the held wall's contact design starts to fall to the released one: the last
+    ``drying.descent_soften`` T_b of the hold (the hold itself lasts ``drying.descent_settle`` T_b from t = 0)."""
+    dr = s.params.drying
+    share = min(dr.descent_soften / dr.descent_settle, 1.0) if dr.descent_settle > 0.0 else 0.0
+    return (1.0 - share) * s.wall_held_until
+
+
+def contact_design_now(s: CellState) -> float:
+    """The pressure the contact is designed for at time s.t: the held design while a descended wall is
+    held, lowered geometrically to the released design from :func:`softening_from` to the release,
+    then the released design (§12.1; the released design is the only one of a state not descended)."""
+    held, released = s.targets.contact_design, s.targets.released_contact_design
+    if s.t >= s.wall_held_until:
+        return released
+    start = softening_from(s)
+    if s.t <= start:
+        return held
+    return held * (released / held) ** ((s.t - start) / (s.wall_held_until - start))
 
 
 def build_list(s: CellState) -> None:

@@ -14,6 +14,7 @@ __all__ = [
     "points_inside_mesh",
     "point_triangle_distance",
     "safe_radius",
+    "surface_offsets",
     "outside_indices",
     "count_outside",
 ]
@@ -77,49 +78,56 @@ def points_inside_mesh(points, vertices, triangles):
     return out
 
 
-@njit(cache=True)
-def _pt_tri_dist2(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
-    """Squared exact distance from p to triangle abc (Ericson, Real-Time Collision Detection)."""
+@njit(cache=True, inline="always")
+def _pt_tri_offset(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
+    """p minus its closest point on triangle abc (Ericson, Real-Time Collision Detection)."""
     abx, aby, abz = bx - ax, by - ay, bz - az
     acx, acy, acz = cx - ax, cy - ay, cz - az
     apx, apy, apz = px - ax, py - ay, pz - az
     d1 = abx * apx + aby * apy + abz * apz
     d2 = acx * apx + acy * apy + acz * apz
     if d1 <= 0.0 and d2 <= 0.0:  # vertex a
-        return apx * apx + apy * apy + apz * apz
+        return apx, apy, apz
     bpx, bpy, bpz = px - bx, py - by, pz - bz
     d3 = abx * bpx + aby * bpy + abz * bpz
     d4 = acx * bpx + acy * bpy + acz * bpz
     if d3 >= 0.0 and d4 <= d3:  # vertex b
-        return bpx * bpx + bpy * bpy + bpz * bpz
+        return bpx, bpy, bpz
     vc = d1 * d4 - d3 * d2
     if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:  # edge ab
         t = d1 / (d1 - d3)
         qx, qy, qz = apx - t * abx, apy - t * aby, apz - t * abz
-        return qx * qx + qy * qy + qz * qz
+        return qx, qy, qz
     cpx, cpy, cpz = px - cx, py - cy, pz - cz
     d5 = abx * cpx + aby * cpy + abz * cpz
     d6 = acx * cpx + acy * cpy + acz * cpz
     if d6 >= 0.0 and d5 <= d6:  # vertex c
-        return cpx * cpx + cpy * cpy + cpz * cpz
+        return cpx, cpy, cpz
     vb = d5 * d2 - d1 * d6
     if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:  # edge ac
         t = d2 / (d2 - d6)
         qx, qy, qz = apx - t * acx, apy - t * acy, apz - t * acz
-        return qx * qx + qy * qy + qz * qz
+        return qx, qy, qz
     va = d3 * d6 - d5 * d4
     if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:  # edge bc
         t = (d4 - d3) / ((d4 - d3) + (d5 - d6))
         qx = bpx - t * (cx - bx)
         qy = bpy - t * (cy - by)
         qz = bpz - t * (cz - bz)
-        return qx * qx + qy * qy + qz * qz
+        return qx, qy, qz
     inv = 1.0 / (va + vb + vc)  # interior
     v = vb * inv
     w = vc * inv
     qx = apx - abx * v - acx * w
     qy = apy - aby * v - acy * w
     qz = apz - abz * v - acz * w
+    return qx, qy, qz
+
+
+@njit(cache=True)
+def _pt_tri_dist2(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
+    """Squared exact distance from p to triangle abc."""
+    qx, qy, qz = _pt_tri_offset(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz)
     return qx * qx + qy * qy + qz * qz
 
 
@@ -151,6 +159,32 @@ def safe_radius(vertices, triangles, centroid):
         if d2 < best:
             best = d2
     return np.sqrt(best)
+
+
+@njit(parallel=True, cache=True)
+def surface_offsets(points, vertices, triangles):
+    """Each point (N,3) minus its closest point on the mesh (N,3), by brute force over the triangles
+    (layouts and measurements only); its length is the point's distance to the surface."""
+    n = points.shape[0]
+    out = np.empty((n, 3))
+    for i in prange(n):
+        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
+        best = np.inf
+        for f in range(triangles.shape[0]):
+            a = triangles[f, 0]
+            b = triangles[f, 1]
+            c = triangles[f, 2]
+            qx, qy, qz = _pt_tri_offset(
+                px, py, pz,
+                vertices[a, 0], vertices[a, 1], vertices[a, 2],
+                vertices[b, 0], vertices[b, 1], vertices[b, 2],
+                vertices[c, 0], vertices[c, 1], vertices[c, 2],
+            )
+            d2 = qx * qx + qy * qy + qz * qz
+            if d2 < best:
+                best = d2
+                out[i, 0], out[i, 1], out[i, 2] = qx, qy, qz
+    return out
 
 
 @njit(parallel=True, cache=True)

@@ -44,8 +44,8 @@ def _params(level=3, **sections):
 
 
 def test_which_states_descend():
-    quench, slow = _params(), _params(drying={"below_rest": "descent"})
-    assert resolve_state(quench, 0.1).start == "estimate"  # the default: the quench layout
+    quench, slow = _params(drying={"below_rest": "quench"}), _params()
+    assert resolve_state(quench, 0.1).start == "estimate"  # the quench layout, when asked for
     t = resolve_state(slow, 0.1)
     assert (t.start, t.layout_pressure) == ("descent", 0.0) and math.isnan(t.layout_radius) and t.compressed
     for nominal in (1.0, 0.5, 0.2):  # above rest: unchanged
@@ -140,8 +140,12 @@ def test_fluid_laid_out_in_a_mirror_buckled_wall():
     dist = np.empty(nf)
     nearest_wall_distance(lay.x, nf, dist)
     assert dist.min() >= p.resolution.layout_gap * lay.spacing * (1 - 1e-12)
-    from cellshrink.physics.containment import points_inside_mesh
+    from cellshrink.physics.containment import points_inside_mesh, surface_offsets
     assert points_inside_mesh(lay.x[:nf], wall, mesh.triangles).all()
+    # the lattice does not follow the inverted cap: points there are moved off the triangles' planes
+    surface = np.linalg.norm(surface_offsets(lay.x[:nf], wall, mesh.triangles), axis=1)
+    gap = p.resolution.layout_gap * lay.spacing
+    assert surface.min() >= 0.499 * gap
     assert np.array_equal(lay.x[nf:], wall) and np.all(lay.rho[nf:] == 0.0)
 
 
@@ -150,7 +154,8 @@ def test_descended_wall_held_while_the_fluid_settles():
     after the fluid is laid out (σ the wall's mass per area), the fluid moving; then it is released,
     and the contact designed for the ambient (contact.descent_design)."""
     p = _params(level=2, drying={"below_rest": "descent", "descent_rate": 0.02, "descent_hold": 2.0,
-                                 "descent_release": 2.0, "descent_settle": 0.1})
+                                 "descent_release": 2.0, "descent_settle": 0.1, "descent_soften": 0.0,
+                                 "descent_settle_contact": 1.0})
     s = new_state(p, 0.1)
     c, nf = p.cell, s.n_fluid
     sigma = p.derived.wall_mass_total / s.mesh.area0.sum()
@@ -185,10 +190,50 @@ def test_descended_wall_held_while_the_fluid_settles():
     assert released_contact.d_att == pytest.approx(0.1 * released_contact.d_rep, rel=1e-12)
     same = _params(level=2, contact={"descent_design": "as"}, drying={"below_rest": "descent"})
     assert resolve_state(same, 0.1).released_contact_design == p_t0
-    raised = resolve_state(_params(level=2, drying={"below_rest": "descent", "descent_settle_contact": 5.0}), 0.1)
+    raised = resolve_state(_params(level=2, drying={"below_rest": "descent"}), 0.1)  # the default: 5
     assert (raised.contact_design, raised.released_contact_design) == (5.0 * p_t0, p_a)
     above = _params(level=2, drying={"below_rest": "descent", "descent_settle_contact": 5.0})
     assert resolve_state(above, 0.5).contact_design == p_t0  # only a descended state's held wall
+
+
+def test_held_contact_softened_to_the_released_one_before_the_release():
+    """With drying.descent_soften, the held wall's contact design falls geometrically from the held
+    design (settle_contact × P_T0) to the released one (p_a) over the last descent_soften T_b of the
+    hold, set every step, the wall still held; D_rep follows it (eq. C3 is linear in D_rep)."""
+    p = _params(level=2, drying={"below_rest": "descent", "descent_rate": 0.02, "descent_hold": 2.0,
+                                 "descent_release": 2.0, "descent_settle": 0.2, "descent_soften": 0.1,
+                                 "descent_settle_contact": 5.0})
+    s = new_state(p, 0.1)
+    held, released = s.targets.contact_design, s.targets.released_contact_design
+    assert (held, released) == (5.0 * p.cell.turgor_fresh_pa, p.derived.background_pressure)
+    end = s.wall_held_until
+    assert rhs.softening_from(s) == pytest.approx(0.5 * end, rel=1e-12)
+    t = s.t
+    for frac, want in ((0.25, held), (0.5, held), (0.75, held * (released / held) ** 0.5),
+                       (0.9, held * (released / held) ** 0.8), (1.0, released)):
+        s.t = frac * end
+        assert rhs.contact_design_now(s) == pytest.approx(want, rel=1e-12), frac
+    s.t = t
+    nf, wall0 = s.n_fluid, s.x[s.n_fluid:].copy()
+    hooks = density_hooks(s)
+    seen = []
+    while s.t + s.dt <= end:
+        engine_step(s, hooks)
+        if s.t > 0.5 * end:
+            seen.append((s.t, s.contact.d_rep))
+    np.testing.assert_array_equal(s.x[nf:], wall0)  # held all along
+    assert len(seen) >= 5
+    d_rep = np.array([d for _, d in seen])
+    assert np.all(np.diff(d_rep) < 0.0)  # lowered at every step of the window
+    geo = s.targets.contact_design
+    s.t, first = seen[0][0], s.contact  # same geometry: the design alone sets D_rep's ratio
+    rhs.set_contact(s)
+    at_first = s.contact.d_rep
+    s.t = seen[-1][0]
+    rhs.set_contact(s)
+    ratio = (released / geo) ** ((seen[-1][0] - seen[0][0]) / (0.5 * end))
+    assert s.contact.d_rep / at_first == pytest.approx(ratio, rel=1e-9)
+    assert first.r0 == s.contact.r0
 
 
 def test_descended_state_resumes_without_descending_again():

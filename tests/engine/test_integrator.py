@@ -314,12 +314,13 @@ def test_drying_path_from_an_estimate_start_keeps_its_fluid_count():
 
 
 def test_compressed_estimate_gets_the_seeded_imperfection():
-    p = _params(drying={"mode": "moisture"})
+    """The quench layout (drying.below_rest = quench): a compressed sphere with a seeded radial noise."""
+    p = _params(drying={"mode": "moisture", "below_rest": "quench"})
     a, b = new_state(p, 0.1), new_state(p, 0.1)
     r = np.linalg.norm(a.x[a.n_fluid:], axis=1)
     assert np.array_equal(a.x, b.x)  # reproducible from numerics.seed
     assert r.std() == pytest.approx(p.wall.imperfection * a.mesh.l0.mean(), rel=0.1)
-    other = new_state(_params(drying={"mode": "moisture"}, numerics={"seed": 3}), 0.1)
+    other = new_state(_params(drying={"mode": "moisture", "below_rest": "quench"}, numerics={"seed": 3}), 0.1)
     assert not np.array_equal(other.x[a.n_fluid:], a.x[a.n_fluid:])
     above_rest = new_state(p, 0.5)
     r = np.linalg.norm(above_rest.x[above_rest.n_fluid:], axis=1)

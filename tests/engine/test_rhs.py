@@ -12,8 +12,9 @@ P_A = 30_000.0
 
 
 def _evaluated(background: float, x_nominal: float = 0.1, design: str = "fresh"):
+    # below rest: the quench layout, a compressed sphere (the slow route's descent is tested apart)
     p = ModelParams.for_food("apple", resolution={"wall_subdivisions": 3}, contact={"design_pressure": design},
-                             numerics={"background_pressure_pa": background, "background_pressure_ratio": 0.0})
+                             drying={"below_rest": "quench"}, numerics={"background_pressure_pa": background, "background_pressure_ratio": 0.0})
     s = new_state(p, x_nominal)
     rhs.rebuild(s)
     rhs.continuity(s)

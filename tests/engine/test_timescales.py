@@ -91,8 +91,9 @@ def test_below_rest_is_where_the_wall_law_turgor_is_negative(food):
 def test_buckled_spacing_coarsens_only_the_buckling_states():
     """resolution.buckled_spacing (§11.8): a state whose estimate is a compressed sphere is laid out
     at Δ = max(R/R0, buckled_spacing) Δ0 and still holds its target mass; the states above rest,
-    and every state with the option off, keep the fresh lattice shrunk with the cell, bit for bit."""
-    base = ModelParams.for_food("apple", resolution={"wall_subdivisions": 3})
+    and every state with the option off, keep the fresh lattice shrunk with the cell, bit for bit
+    (the quench layout, drying.below_rest = quench: the compressed sphere)."""
+    base = ModelParams.for_food("apple", resolution={"wall_subdivisions": 3}, drying={"below_rest": "quench"})
     coarse = base.replace(resolution={"buckled_spacing": 0.6})
     d = base.derived
     for x in (1.0, 0.5):
@@ -145,8 +146,9 @@ def test_a_state_that_settles_in_place_has_the_shorter_window():
 def test_the_engine_runs_the_state_it_was_given(nominal):
     """The record is what the engine lays out and runs: its start, layout radius, ambient pressure,
     contact design, transfer time and window are those of the running state, and a state given its
-    record resolves nothing again."""
-    p = ModelParams.for_food("apple", resolution={"wall_subdivisions": 3})
+    record resolves nothing again (below rest, the quench layout; the slow route's record:
+    tests/engine/test_descent.py)."""
+    p = ModelParams.for_food("apple", resolution={"wall_subdivisions": 3}, drying={"below_rest": "quench"})
     t = resolve_state(p, nominal)
     s = new_state(p, nominal, resolved=t)
     assert s.targets is t
@@ -171,5 +173,8 @@ def test_a_resolved_state_is_frozen_and_its_tolerances_are_the_config_s():
         t.start = "fresh"
     assert t.tolerances.mass == 2e-3 and t.tolerances.v_rms == p.steady.v_rms_tol_m_s
     assert t.pressure_scale == max(t.pressure_estimate, 0.05 * p.cell.turgor_fresh_pa)
-    assert resolve_state(p.replace(contact={"design_pressure": "ambient"}), 0.1).contact_design \
-        == p.derived.background_pressure
+    ambient = p.replace(contact={"design_pressure": "ambient"})
+    p_a = p.derived.background_pressure
+    assert resolve_state(ambient.replace(drying={"below_rest": "quench"}), 0.1).contact_design == p_a
+    slow = resolve_state(ambient, 0.1)  # the slow route's held wall: drying.descent_settle_contact × p_a
+    assert (slow.contact_design, slow.released_contact_design) == (5.0 * p_a, p_a)

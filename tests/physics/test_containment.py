@@ -12,6 +12,7 @@ from cellshrink.physics.containment import (
     point_triangle_distance,
     points_inside_mesh,
     safe_radius,
+    surface_offsets,
     winding_number,
 )
 
@@ -69,6 +70,28 @@ def test_point_triangle_distance():
     assert point_triangle_distance(np.array([1.0, 1.0, -1.0]), a, b, c) == pytest.approx(
         np.linalg.norm([1.0, 1.0, -1.0] - np.array([0.5, 0.5, 0.0]))
     )
+
+
+def test_surface_offsets_against_a_sampled_surface():
+    """Each point minus its closest point on the mesh: its length is the smallest point-triangle
+    distance (against the brute force over the triangles), and the closest point lies on the surface
+    (no point of a fine sampling of the triangles is closer)."""
+    v, f = voxel_mesh(L_VOXELS)
+    rng = np.random.default_rng(7)
+    pts = rng.uniform(-0.5, 2.5, size=(200, 3)) * np.array([1.0, 1.0, 0.5])
+    off = surface_offsets(pts, v, f)
+    d = np.linalg.norm(off, axis=1)
+    brute = np.array([min(point_triangle_distance(q, v[a], v[b], v[c]) for a, b, c in f) for q in pts])
+    np.testing.assert_allclose(d, brute, rtol=1e-12, atol=1e-14)
+    u, w = np.meshgrid(np.linspace(0, 1, 41), np.linspace(0, 1, 41))
+    keep = (u + w) <= 1.0
+    u, w = u[keep], w[keep]
+    samples = np.concatenate([v[a] + np.outer(u, v[b] - v[a]) + np.outer(w, v[c] - v[a]) for a, b, c in f])
+    nearest = np.array([np.linalg.norm(samples - q, axis=1).min() for q in pts])
+    assert np.all(d <= nearest + 1e-12)
+    closest = pts - off
+    on_surface = np.array([min(point_triangle_distance(c, v[a], v[b], v[cc]) for a, b, cc in f) for c in closest])
+    assert on_surface.max() < 1e-12
 
 
 def test_safe_radius():
