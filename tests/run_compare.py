@@ -6,9 +6,10 @@ import csv
 import json
 from pathlib import Path
 
-# fields that differ between identical runs: wall-clock timing, the threads a state was given, dates
+# fields that differ between identical runs: wall-clock timing (of the stepping and of the layout),
+# the threads a state was given, dates; the one list of them for every test that compares runs
 TIMING_COLUMNS = {"wall_time_s", "particle_steps_per_s"}
-TIMING_STATS = {"wall_time_s", "particle_steps_per_s", "pair_evaluations_per_s", "threads"}
+TIMING_STATS = {"wall_time_s", "layout_time_s", "particle_steps_per_s", "pair_evaluations_per_s", "threads"}
 DATE_KEYS = {"started", "finished"}
 # the hash of the full configuration changes whenever a config key is added (a new force law's
 # switch, off or without effect in the compared states); the numbers are what must not move

@@ -64,8 +64,10 @@ def run_state(params: ModelParams, nominal: float, *, start: str | None = None, 
     :class:`~.state.SimulationError` when the state fails.
     """
     params.validate()
+    laid = time.perf_counter()
     s = (restore_state(params, resume, resolved) if resume is not None
          else new_state(params, nominal, start, previous, resolved))
+    layout_time = time.perf_counter() - laid  # a slow-route state's descent is in it (§12.1)
     run = Run(s, s.targets.window)
     own = engine_callbacks(s, run.window)
     chain = sorted([*own, *callbacks], key=lambda cb: cb.order)
@@ -92,7 +94,8 @@ def run_state(params: ModelParams, nominal: float, *, start: str | None = None, 
     wall_time = time.perf_counter() - wall0
     metrics = measure(s)
     metrics["turgor_window_pa"] = next(cb for cb in own if isinstance(cb, SteadyState)).window_turgor()
-    stats = run_stats(s, run, wall_time, s.step_count - steps0, s.pair_evaluations - pairs0)
+    stats = {**run_stats(s, run, wall_time, s.step_count - steps0, s.pair_evaluations - pairs0),
+             "layout_time_s": layout_time}
     final = s.snapshot()
     for cb in chain:
         cb.on_final(final)

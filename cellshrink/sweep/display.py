@@ -56,7 +56,14 @@ def closing_line(case: StateCase, status: str, stats: dict[str, Any] | None = No
     return (f"{head} {verdict} in {s.get('steps', 0)} steps (sim {s.get('sim_time_s', 0.0):.1e} s), "
             f"dt {s.get('dt_s', 0.0):.2e} s [{s.get('dt_limiter', '?')}], "
             f"{_rate(s.get('particle_steps_per_s', float('nan')))} particle-steps/s"
-            f"{_threads(s.get('threads'))}, {s.get('wall_time_s', 0.0):.1f} s wall")
+            f"{_threads(s.get('threads'))}, {s.get('wall_time_s', 0.0):.1f} s wall{_layout(s.get('layout_time_s'))}")
+
+
+def _layout(seconds: Any) -> str:
+    """' + 208 s layout' where laying the state out took a second or more (a slow-route descent), else ''."""
+    if not isinstance(seconds, (int, float)) or not math.isfinite(seconds) or seconds < 1.0:
+        return ""
+    return f" + {seconds:.0f} s layout"
 
 
 def _threads(mean: Any) -> str:

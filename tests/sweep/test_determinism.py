@@ -11,10 +11,11 @@ from pathlib import Path
 import pandas as pd
 
 from cellshrink.io.results import read_metrics_csv
+from run_compare import TIMING_STATS
 
 ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "configs" / "smoke.toml"
-TIMING = {"wall_time_s", "particle_steps_per_s", "threads"}  # resource figures, not results
+TIMING = TIMING_STATS  # resource figures, not results
 
 
 def run(out: Path, jobs: int) -> Path:

@@ -32,10 +32,12 @@ from cellshrink.sweep.cases import slowest_first
 import vtk  # noqa: E402  (a hard requirement: the fault tests read every dump back)
 
 from readers import pvd_entries, read_vtk  # noqa: E402
+import run_compare  # noqa: E402
+from run_compare import TIMING_STATS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "configs" / "smoke.toml"
-TIMING_COLUMNS = ["wall_time_s", "particle_steps_per_s"]
+TIMING_COLUMNS = sorted(run_compare.TIMING_COLUMNS)
 
 # converges in ~5000-10000 steps per state (a few seconds), writes a dump every 100 steps and a
 # checkpoint every 0.1 s of wall time
@@ -374,7 +376,7 @@ def test_checkpoint_restore_bitwise_through_npz(tmp_path):
     for name in ("positions", "velocities", "masses", "densities", "pressures"):
         assert np.array_equal(getattr(resumed.final, name), getattr(reference.final, name)), name
     assert resumed.final.time == reference.final.time and resumed.final.step == reference.final.step
-    timing = {"wall_time_s", "particle_steps_per_s", "pair_evaluations_per_s", "threads"}
+    timing = TIMING_STATS
     assert {k: v for k, v in resumed.stats.items() if k not in timing} == \
         {k: v for k, v in reference.stats.items() if k not in timing}
 

@@ -89,6 +89,9 @@ def test_closing_line_format(tiny):
     assert closing_line(case, "converged", stats) == (
         "state 01 x=0.50 converged in 41234 steps (sim 6.1e-04 s), dt 1.48e-08 s [contact], "
         "1.02e6 particle-steps/s, 95.3 s wall")
+    slow = {**stats, "layout_time_s": 207.6}  # a slow-route state's layout holds its descent
+    assert closing_line(case, "converged", slow).endswith("95.3 s wall + 208 s layout")
+    assert closing_line(case, "converged", {**stats, "layout_time_s": 0.4}).endswith("95.3 s wall")
     assert "NOT converged" in closing_line(case, "max_steps", stats)
     assert closing_line(case, "failed", message="boom") == "state 01 x=0.50 FAILED: boom"
 
@@ -98,6 +101,7 @@ def test_run_case_writes_outputs_then_skips(tiny, tmp_path):
     sdir = tmp_path / "states" / "01_x0.50"
     assert outcome.status in ("converged", "max_steps")
     result = rio.read_result(sdir / "result.json")
+    assert 0.0 < result["stats"]["layout_time_s"] < result["stats"]["wall_time_s"] + 60.0
     assert result["config_hash"] == config_hash(tiny, 0.5) and result["state_index"] == 1
     assert (sdir / "final.vtu").exists() and (sdir / "final.vtp").exists()
     assert sorted(p.name for p in sdir.glob("snap_*.vtu")) == ["snap_00000100.vtu", "snap_00000200.vtu",
