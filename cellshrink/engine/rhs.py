@@ -22,8 +22,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from .. import theory
 from ..physics.ambient import ambient_pressure_forces
 from ..physics.integrate import fluid_volume, total_acceleration, wall_normal_load
