@@ -34,7 +34,7 @@ FOODS: dict[str, dict[str, float]] = {
 # tension to buckle, more than a fluid re-normalised every 20 steps holds before it opens
 # cavities (~1.4 kPa); its state X/X0 = 0.1 then never settled (docs/validation.md, carrot).
 # Carrot also keeps the quench layout below its wall's rest size: by the slow route its deep cup at
-# X/X0 = 0.1 (ΔV/V_r 0.56) loses a fluid particle through the wall about 7 000 steps after the
+# X/X0 = 0.1 (ΔV/V_r 0.56) loses a fluid particle through the wall about 7 700 steps after the
 # release (docs/verification.md, "With the fluid").
 FOOD_NUMERICS: dict[str, dict[str, dict[str, float | str]]] = {
     "carrot": {"numerics": {"shepard_every": 100}, "drying": {"below_rest": "quench"}},
