@@ -29,16 +29,11 @@ def surface_distances(s, n_wall):
     return np.linalg.norm(surface_offsets(np.ascontiguousarray(s.x[:-n_wall]), wall, s.mesh.triangles), axis=1)
 
 
-def outside(x, n_wall, triangles):
-    from cellshrink.physics.containment import outside_indices
-
-    wall = np.ascontiguousarray(x[-n_wall:])
-    return outside_indices(np.ascontiguousarray(x[:-n_wall]), wall, triangles, wall.mean(axis=0))
-
-
 def report(k, s, n_wall):
+    from cellshrink.engine.callbacks import fluid_outside
+
     d = np.sort(surface_distances(s, n_wall))
-    out = outside(s.x, n_wall, s.mesh.triangles)
+    out = fluid_outside(s)
     print(f"step {k}: {out.size} outside; nearest to the surface (µm) {np.round(d[:5] * 1e6, 3)}; "
           f"{int((d < 0.5e-6).sum())} within 0.5 µm; turgor {s.turgor / 1e3:.2f} kPa; "
           f"held {'yes' if s.t < s.wall_held_until else 'no'}", flush=True)
@@ -81,6 +76,7 @@ def main() -> int:
 
     from cellshrink.config import apply_overrides
     from cellshrink.engine import density_hooks, new_state, step
+    from cellshrink.engine.callbacks import fluid_outside
     from cellshrink.params import ModelParams
 
     p = ModelParams.for_food(args.food, **apply_overrides({"drying": {"below_rest": "descent"}}, args.set))
@@ -96,7 +92,7 @@ def main() -> int:
         if args.follow and k % 5 == 0:
             frames.append((k, s.x.copy()))
         if k in MARKS or (args.follow and k % 100 == 0):
-            out = report(k, s, n_wall) if k in MARKS else outside(s.x, n_wall, s.mesh.triangles)
+            out = report(k, s, n_wall) if k in MARKS else fluid_outside(s)
             if args.follow and out.size:
                 print(f"particle {int(out[0])} outside by step {k}; the last {len(frames) * 5} steps:")
                 locate(list(frames), int(out[0]), n_wall, s.mesh.triangles)

@@ -269,9 +269,11 @@ def fluid_inside_wall(params: ModelParams, wall_x: np.ndarray, triangles: np.nda
     d = np.sqrt((off**2).sum(axis=1))
     near = d < 0.5 * gap
     pts[near] += off[near] * ((0.5 * gap - d[near]) / np.maximum(d[near], 1e-30 * spacing))[:, None]
-    d_after = np.sqrt((surface_offsets(pts, wall, triangles) ** 2).sum(axis=1))
-    keep = (d_after >= 0.499 * gap) & (_wall_particle_distance(pts, wall) >= gap)
-    return pts[keep & points_inside_mesh(pts, wall, triangles)]
+    moved = pts[near]  # only these can have come nearer the surface or a wall particle
+    keep = np.ones(pts.shape[0], dtype=bool)
+    keep[near] = ((np.linalg.norm(surface_offsets(moved, wall, triangles), axis=1) >= 0.499 * gap)
+                  & (_wall_particle_distance(moved, wall) >= gap) & points_inside_mesh(moved, wall, triangles))
+    return pts[keep]
 
 
 def _wall_particle_distance(pts: np.ndarray, wall: np.ndarray) -> np.ndarray:
