@@ -17,6 +17,12 @@ at the specified λ ≈ 0.99 (moisture 0.263) every figure holds with half a buc
 ambient and the contact designed for it (D14); with the contact designed for P_T0 there the wall
 law holds but the spread and the pair figure miss (docs/model.md D13). Without F8 that cell holds
 too: its gauge pressure is in tension, its absolute pressure P + p_a is not.
+
+The cells are laid out as compressed spheres (``drying.below_rest = "quench"``): the check is of a
+fluid holding a given compressed sphere. By the slow route (the default below rest) the same
+moisture lays the fluid out in the descended wall at its water volume plus the empty layer
+(``drying.descent_layer``), and this thick wall ends less compressed (measured in CI, 2026-12-24:
+λ 0.9988 at moisture 0.252, 0.995 with the ambient), outside the λ these checks are designed at.
 """
 
 from __future__ import annotations
@@ -41,7 +47,8 @@ def _params(negative_pressure: str, **numerics) -> ModelParams:
                 "background_pressure_ratio": 0.0} | numerics
     return ModelParams.for_food(
         "apple", cell={"wall_thickness_m": 3e-6, "wall_shear_modulus_pa": 1.2e6},
-        wall={"imperfection": 0.0}, contact={"attraction_ratio": 0.2}, numerics=numerics)
+        wall={"imperfection": 0.0}, contact={"attraction_ratio": 0.2}, numerics=numerics,
+        drying={"below_rest": "quench"})
 
 
 def _pair_and_wall_distances(result, params) -> tuple[np.ndarray, np.ndarray]:
