@@ -33,11 +33,12 @@ FOODS: dict[str, dict[str, float]] = {
 # Carrot: Shepard re-normalisation every 100 steps, not 20. Its wall needs about 2.5 kPa of
 # tension to buckle, more than a fluid re-normalised every 20 steps holds before it opens
 # cavities (~1.4 kPa); its state X/X0 = 0.1 then never settled (docs/validation.md, carrot).
-# Carrot also keeps the quench layout below its wall's rest size: by the slow route its deep cup at
-# X/X0 = 0.1 (ΔV/V_r 0.56) loses a fluid particle through the wall about 7 700 steps after the
-# release (docs/verification.md, "With the fluid").
+# Carrot also drops the isolated fluid points of its slow-route layout (fewer than 5 others within
+# 1.5 Δ): its deep cups leave a wedge a lattice point or two thick where the outer wall folds into
+# the inverted sheet, and at X/X0 = 0.1 (ΔV/V_r 0.53) one point of it was squeezed through the wall
+# about 7 700 steps after the release (docs/verification.md, "With the fluid").
 FOOD_NUMERICS: dict[str, dict[str, dict[str, float | str]]] = {
-    "carrot": {"numerics": {"shepard_every": 100}, "drying": {"below_rest": "quench"}},
+    "carrot": {"numerics": {"shepard_every": 100}, "resolution": {"layout_min_neighbours": 5}},
 }
 
 

@@ -129,6 +129,10 @@ class ResolutionSpec:
     smoothing_eta: float = param(1.3, "smoothing length h = η × the particle spacing (§4)", ge=1.0, le=2.5)
     layout_gap: float = param(0.54, "gap between the outer fluid shell and the wall at the layout, × Δ "
                               "(§3, D4)", ge=0.3, le=1.5)
+    layout_min_neighbours: int = param(0, "a fluid point laid out in a descended wall with fewer other points "
+                                       "within 1.5 Δ is dropped, again until none is left (0 = off): the isolated "
+                                       "points in the thin wedge at a dimple's rim (§12.1, measured in "
+                                       "docs/verification.md)", ge=0, le=12)
     buckled_spacing: float = param(0.0, "a buckling state's fluid spacing at least this × Δ0 (0 = off; §11.8, "
                                    "measured in docs/verification.md)", ge=0.0, le=1.0)
 
@@ -194,8 +198,7 @@ class DryingSpec:
                             "from its estimate (§12.1): quench (laid out as a sphere already smaller than the rest "
                             "size, with the random imperfection wall.imperfection: a fast quench), descent (the "
                             "slow route: the wall alone lowered under volume control from its rest shape to the "
-                            "volume of the state's water, then filled with the fluid, docs/model.md §13; the default but for "
-                            "carrot, whose preset keeps quench: docs/verification.md)", choices=("quench", "descent"))
+                            "volume of the state's water, then filled with the fluid, docs/model.md §13; the default)", choices=("quench", "descent"))
     descent_rate: float = param(2e-3, "volume the descent removes per breathing period T_b = 2π/ω_b of the wall, "
                                 "× its rest volume (§12.1)", gt=0.0, le=0.1)
     descent_onset_rate: float = param(2.5e-4, "the same, from the moment the wall's pressure exceeds "

@@ -21,6 +21,7 @@ from ..params import NEAR_REST, ModelParams
 from ..physics.bending import hinge_rest_state
 from ..physics.containment import points_inside_mesh, surface_offsets
 from ..physics.integrate import nearest_wall_distance
+from ..physics.neighbours import build_neighbour_list
 from ..physics.self_contact import self_contact_strength, wall_exclusion_csr
 
 
@@ -258,7 +259,10 @@ def fluid_inside_wall(params: ModelParams, wall_x: np.ndarray, triangles: np.nda
     follow the wall (an inverted cap) such a point can still lie next to a triangle's plane, from where
     the fluid's first push sends it through the wall: a point closer to the wall's surface than half
     the gap is moved away from it along the line to its closest surface point, to that distance, and
-    dropped if it is then still too close to the surface or to a wall particle (§12.1)."""
+    dropped if it is then still too close to the surface or to a wall particle. Last, the points with
+    fewer than ``layout_min_neighbours`` others within 1.5 Δ are dropped until none is left: where the
+    outer wall folds into an inverted cap it leaves a wedge a lattice point or two thick, whose points
+    the closing rim squeezes through the wall (§12.1)."""
     centre, radius, _ = outer_sphere(wall_x)
     gap = params.resolution.layout_gap * spacing
     lattice = fluid_shell_lattice(radius - gap, spacing, seed=params.numerics.seed) + centre
@@ -273,7 +277,19 @@ def fluid_inside_wall(params: ModelParams, wall_x: np.ndarray, triangles: np.nda
     keep = np.ones(pts.shape[0], dtype=bool)
     keep[near] = ((np.linalg.norm(surface_offsets(moved, wall, triangles), axis=1) >= 0.499 * gap)
                   & (_wall_particle_distance(moved, wall) >= gap) & points_inside_mesh(moved, wall, triangles))
-    return pts[keep]
+    return without_isolated_points(pts[keep], 1.5 * spacing, params.resolution.layout_min_neighbours)
+
+
+def without_isolated_points(pts: np.ndarray, radius: float, least: int) -> np.ndarray:
+    """``pts`` without the points that have fewer than ``least`` others within ``radius``, dropped
+    pass by pass until every point left has that many (``least`` 0: all kept)."""
+    while least > 0 and pts.shape[0]:
+        start, _, _ = build_neighbour_list(pts, np.zeros(pts.shape[0], np.uint8), radius, radius)
+        keep = np.diff(start) >= least
+        if keep.all():
+            break
+        pts = pts[keep]
+    return pts
 
 
 def _wall_particle_distance(pts: np.ndarray, wall: np.ndarray) -> np.ndarray:

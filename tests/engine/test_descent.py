@@ -23,7 +23,7 @@ from cellshrink.engine import new_state, restore_state, rhs
 from cellshrink.engine import step as engine_step
 from cellshrink.engine.callbacks import density_hooks, fluid_outside
 from cellshrink.engine.descent import VolumeControl, bare_wall, descent_bending_factor
-from cellshrink.engine.layout import lay_out_in_wall, rest_vertices, wall_mesh
+from cellshrink.engine.layout import lay_out_in_wall, rest_vertices, wall_mesh, without_isolated_points
 from cellshrink.engine.targets import resolve_state
 from cellshrink.geometry import icosahedron_face_centre, icosphere_bond_length_stats
 from cellshrink.params import ModelParams
@@ -130,7 +130,7 @@ def _mirror_buckled(unit, radius, d=0.3, axis=(0.0, 0.0, 1.0)):
 
 
 def test_fluid_laid_out_in_a_mirror_buckled_wall():
-    p = _params(level=4)
+    p = _params(level=4).replace(resolution={"layout_min_neighbours": 5})
     t = resolve_state(_params(level=4, drying={"below_rest": "descent"}), 0.1)
     mesh, unit = wall_mesh(p, 1.0, bumped=True)
     wall = _mirror_buckled(unit, t.rest_radius, mirror_buckling_depth(1.0 - t.stretch**3))
@@ -147,6 +147,28 @@ def test_fluid_laid_out_in_a_mirror_buckled_wall():
     gap = p.resolution.layout_gap * lay.spacing
     assert surface.min() >= 0.499 * gap
     assert np.array_equal(lay.x[nf:], wall) and np.all(lay.rho[nf:] == 0.0)
+    # every point left has resolution.layout_min_neighbours others within 1.5 Δ (brute force)
+    fluid = lay.x[:nf]
+    others = np.concatenate([(np.linalg.norm(fluid[a:a + 500, None] - fluid[None], axis=2) <= 1.5 * lay.spacing)
+                             .sum(axis=1) - 1 for a in range(0, nf, 500)])
+    assert others.min() >= p.resolution.layout_min_neighbours == 5
+
+
+def test_isolated_points_dropped_until_none_is_left():
+    """A cubic block (spacing 1), a line of five points leaving its corner along x at spacing 1, and
+    a lone point. Within 1.5 the line's inner points have 2 others and its free end 1, the point
+    next to the block 4 (one face, two edge neighbours of the block and the line's next point), the
+    block's corner 6. With least = 2 the line goes point by point from its free end -- each pass
+    leaves a new end with 1 -- down to the point next to the block, the lone point at once; with
+    least = 5 the whole line goes in one pass and the block stays whole."""
+    block = np.stack(np.meshgrid(*[np.arange(4.0)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    line = np.array([[3.0 + k, 0.0, 0.0] for k in range(1, 6)])
+    lone = np.array([[20.0, 20.0, 20.0]])
+    pts = np.concatenate([block, line, lone])
+    assert np.array_equal(without_isolated_points(pts, 1.5, 2), np.concatenate([block, line[:1]]))
+    assert np.array_equal(without_isolated_points(pts, 1.5, 5), block)
+    assert np.array_equal(without_isolated_points(pts, 1.5, 0), pts)
+    assert without_isolated_points(lone, 1.5, 1).shape[0] == 0
 
 
 def test_descended_wall_held_while_the_fluid_settles():

@@ -343,11 +343,13 @@ def test_shepard_above_rest_leaves_out_the_buckled_states():
     from cellshrink.engine.callbacks import shepard_applies
     from cellshrink.engine.targets import resolve_state
 
-    mixed = _params(numerics={"density_correction": "shepard_above_rest"})
+    quench = {"below_rest": "quench"}  # the buckled state's start is not what is checked: the cheaper layout
+    mixed = _params(numerics={"density_correction": "shepard_above_rest"}, drying=quench)
     assert not resolve_state(mixed, 0.5).compressed and resolve_state(mixed, 0.1).compressed
     assert resolve_state(mixed, 0.5).shepard and not resolve_state(mixed, 0.1).shepard
     for nominal, like in ((0.5, "shepard"), (0.1, "none")):
-        a, b = new_state(mixed, nominal), new_state(_params(numerics={"density_correction": like}), nominal)
+        a = new_state(mixed, nominal)
+        b = new_state(_params(numerics={"density_correction": like}, drying=quench), nominal)
         assert shepard_applies(a) == (like == "shepard")
         for _ in range(45):  # past two re-normalisations (every 20 steps)
             step(a)

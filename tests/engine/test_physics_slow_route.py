@@ -1,4 +1,6 @@
-"""Apple and grape at X/X0 = 0.1 by the default route below rest, the slow route (docs/model.md §13).
+"""Apple and grape at X/X0 = 0.1, carrot at 0.2, by the default route below rest, the slow route
+(docs/model.md §13). Carrot at 0.1 is not among them: by the route it holds its fluid and converges
+but ends in 3 dimples (docs/validation.md).
 
 Long runs, selected with ``pytest -m physics`` (about ten minutes each on one core): the state is
 laid out by its wall's descent, filled with the fluid, held while the fluid settles, released and
@@ -29,11 +31,13 @@ def _threads():
     numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
 
 
-@pytest.fixture(scope="module", params=("apple", "grape"))
+@pytest.fixture(scope="module", params=(("apple", 0.1), ("grape", 0.1), ("carrot", 0.2)),
+                ids=lambda c: f"{c[0]}-{c[1]}")
 def dried(request):
-    params = ModelParams.for_food(request.param)
+    food, nominal = request.param
+    params = ModelParams.for_food(food)
     assert params.drying.below_rest == "descent"  # the default route
-    return request.param, params, run_state(params, 0.1)
+    return food, params, run_state(params, nominal)
 
 
 def test_converges_from_its_descent(dried):

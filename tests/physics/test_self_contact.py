@@ -151,9 +151,12 @@ def test_one_ring_exclusion_is_the_bonded_neighbours_and_leaves_a_compressed_sph
     v, f = icosphere(n)
     e = mesh_edges(f)
     start, other = wall_exclusion_csr(v.shape[0], e, rings=1)
+    bonded: list[set[int]] = [set() for _ in range(v.shape[0])]  # each vertex's bonded neighbours, from the edges
+    for i, j in e.tolist():
+        bonded[i].add(j)
+        bonded[j].add(i)
     for w in range(v.shape[0]):
-        bonded = sorted({int(j) for i, j in e if i == w} | {int(i) for i, j in e if j == w})
-        assert other[start[w]:start[w + 1]].tolist() == bonded
+        assert other[start[w]:start[w + 1]].tolist() == sorted(bonded[w])
     mean_bond = np.linalg.norm(v[e[:, 1]] - v[e[:, 0]], axis=1).mean()
     x = np.vstack([np.zeros((2, 3)), 0.68 * v])
     f_out = _forces(x, 2, v.shape[0], mean_bond, K_TEST, start, other)
