@@ -25,7 +25,7 @@ from ..config import ConfigError, RunConfig, resolve_data
 from ..io import results as rio
 from ..io.run_folder import METRICS_CSV, RunFolder, RunFolderError
 from .cases import StateCase, expand_states
-from .chain import missing_reason, records
+from .chain import records
 from .display import now_iso
 from .output import remove_stale_run_temps, retry_removed
 
