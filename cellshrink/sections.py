@@ -198,7 +198,8 @@ class DryingSpec:
                             "from its estimate (§12.1): quench (laid out as a sphere already smaller than the rest "
                             "size, with the random imperfection wall.imperfection: a fast quench), descent (the "
                             "slow route: the wall alone lowered under volume control from its rest shape to the "
-                            "volume of the state's water, then filled with the fluid, docs/model.md §13; the default)", choices=("quench", "descent"))
+                            "volume of the state's water, then filled with the fluid, docs/model.md §13; the default)",
+                            choices=("quench", "descent"))
     descent_rate: float = param(2e-3, "volume the descent removes per breathing period T_b = 2π/ω_b of the wall, "
                                 "× its rest volume (§12.1)", gt=0.0, le=0.1)
     descent_onset_rate: float = param(2.5e-4, "the same, from the moment the wall's pressure exceeds "

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from .tri_tri import _tri_tri, triangles_intersect  # EPS and triangles_intersect: re-exported
+from .tri_tri import _tri_tri, triangles_intersect  # triangles_intersect: re-exported
 
 __all__ = [
     "triangles_intersect",
