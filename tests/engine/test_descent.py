@@ -23,7 +23,8 @@ from cellshrink.engine import new_state, restore_state, rhs
 from cellshrink.engine import step as engine_step
 from cellshrink.engine.callbacks import density_hooks, fluid_outside
 from cellshrink.engine.descent import VolumeControl, bare_wall, descent_bending_factor
-from cellshrink.engine.layout import lay_out_in_wall, rest_vertices, wall_mesh, without_isolated_points
+from cellshrink.engine.layout import (fluid_inside_wall, lay_out_in_wall, rest_vertices, wall_mesh,
+                                     without_isolated_points)
 from cellshrink.engine.targets import resolve_state
 from cellshrink.geometry import icosahedron_face_centre, icosphere_bond_length_stats
 from cellshrink.params import ModelParams
@@ -130,7 +131,7 @@ def _mirror_buckled(unit, radius, d=0.3, axis=(0.0, 0.0, 1.0)):
 
 
 def test_fluid_laid_out_in_a_mirror_buckled_wall():
-    p = _params(level=4).replace(resolution={"layout_min_neighbours": 5})
+    p = _params(level=4)
     t = resolve_state(_params(level=4, drying={"below_rest": "descent"}), 0.1)
     mesh, unit = wall_mesh(p, 1.0, bumped=True)
     wall = _mirror_buckled(unit, t.rest_radius, mirror_buckling_depth(1.0 - t.stretch**3))
@@ -147,11 +148,18 @@ def test_fluid_laid_out_in_a_mirror_buckled_wall():
     gap = p.resolution.layout_gap * lay.spacing
     assert surface.min() >= 0.499 * gap
     assert np.array_equal(lay.x[nf:], wall) and np.all(lay.rho[nf:] == 0.0)
-    # every point left has resolution.layout_min_neighbours others within 1.5 Δ (brute force)
-    fluid = lay.x[:nf]
-    others = np.concatenate([(np.linalg.norm(fluid[a:a + 500, None] - fluid[None], axis=2) <= 1.5 * lay.spacing)
-                             .sum(axis=1) - 1 for a in range(0, nf, 500)])
-    assert others.min() >= p.resolution.layout_min_neighbours == 5
+    # with resolution.layout_min_neighbours = 5 (the carrot preset) the same lattice at the same spacing
+    # loses exactly the points that, pass by pass, have fewer than 5 others within 1.5 Δ (brute force)
+    every = fluid_inside_wall(p, wall, mesh.triangles, lay.spacing)
+    pruned = fluid_inside_wall(p.replace(resolution={"layout_min_neighbours": 5}), wall, mesh.triangles, lay.spacing)
+    left = every
+    while True:
+        others = np.concatenate([(np.linalg.norm(left[a:a + 500, None] - left[None], axis=2) <= 1.5 * lay.spacing)
+                                 .sum(axis=1) - 1 for a in range(0, left.shape[0], 500)])
+        if others.min() >= 5:
+            break
+        left = left[others >= 5]
+    assert 0 < pruned.shape[0] < every.shape[0] and np.array_equal(pruned, left)
 
 
 def test_isolated_points_dropped_until_none_is_left():
