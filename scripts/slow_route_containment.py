@@ -3,10 +3,11 @@ leaves the wall: at a list of steps, the fluid particles outside the wall mesh a
 distances of the fluid to the wall's surface (its triangles). With --follow, the first particle to
 leave is followed back over the last 600 steps (every 5: its distance to the surface, to its three
 nearest wall particles and to its three nearest fluid particles) and located on the wall (its radius
-against the sphere through the outer wall, its angle from the dimple's axis).
+against the sphere through the outer wall, its angle from the dimple's axis) and its count of fluid
+neighbours within 1.5 Δ at the layout (the histogram of those counts is printed first).
 
   python scripts/slow_route_containment.py --food carrot --nominal 0.1 [--steps 14000] [--follow]
-         [--set drying.descent_settle_contact=1]
+         [--set drying.descent_settle_contact=1] [--set resolution.layout_min_neighbours=0]
 
 docs/verification.md ("With the fluid", the deep cups) quotes its output.
 """
@@ -38,6 +39,23 @@ def report(k, s, n_wall):
           f"{int((d < 0.5e-6).sum())} within 0.5 µm; turgor {s.turgor / 1e3:.2f} kPa; "
           f"held {'yes' if s.t < s.wall_held_until else 'no'}", flush=True)
     return out
+
+
+def layout_neighbours(s, n_wall):
+    """Per fluid particle as laid out, the other fluid particles within 1.5 Δ (Δ = (m/ρ)^(1/3), the
+    layout's spacing); prints how many have few and how many resolution.layout_min_neighbours = 5
+    would drop."""
+    from cellshrink.engine.layout import without_isolated_points
+    from cellshrink.physics.neighbours import build_neighbour_list
+
+    fluid = np.ascontiguousarray(s.x[:-n_wall])
+    radius = 1.5 * float(np.cbrt(s.m[0] / s.rho[0]))
+    start, _, _ = build_neighbour_list(fluid, np.zeros(fluid.shape[0], np.uint8), radius, radius)
+    counts = np.diff(start)
+    dropped = fluid.shape[0] - without_isolated_points(fluid, radius, 5).shape[0]
+    print(f"layout: {fluid.shape[0]} fluid points, others within 1.5 Δ {np.bincount(counts)[:16].tolist()} "
+          f"(count 0, 1, ...); layout_min_neighbours = 5 would drop {dropped}", flush=True)
+    return counts
 
 
 def locate(frames, i, n_wall, triangles):
@@ -85,6 +103,7 @@ def main() -> int:
     print(f"{args.food} {args.nominal:g}: {s.n_fluid} fluid particles, the wall held to "
           f"t = {s.wall_held_until * 1e6:.2f} µs", flush=True)
     report(0, s, n_wall)
+    counts = layout_neighbours(s, n_wall)
     hooks = density_hooks(s)
     frames: deque = deque(maxlen=120)
     for k in range(1, args.steps + 1):
@@ -94,7 +113,8 @@ def main() -> int:
         if k in MARKS or (args.follow and k % 100 == 0):
             out = report(k, s, n_wall) if k in MARKS else fluid_outside(s)
             if args.follow and out.size:
-                print(f"particle {int(out[0])} outside by step {k}; the last {len(frames) * 5} steps:")
+                print(f"particle {int(out[0])} outside by step {k} (at the layout {int(counts[out[0]])} other fluid "
+                      f"points within 1.5 Δ); the last {len(frames) * 5} steps:")
                 locate(list(frames), int(out[0]), n_wall, s.mesh.triangles)
                 return 0
     return 0
